@@ -1,0 +1,1 @@
+# cachesim/: see README.md in this folder.

@@ -1,0 +1,19 @@
+# formats/: every file format octrace reads or writes.
+#   octrace_fmt  static library: status codes, Morton codes, atomic files,
+#                the trace record layer and container layer (fmt.h)
+#   traceinfo    prints and validates a trace
+add_library(octrace_fmt STATIC
+  status.c
+  container.c
+  morton.c
+  afile.c
+  records.c
+  trace_write.c
+  trace_read.c)
+target_include_directories(octrace_fmt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(octrace_fmt
+  PUBLIC octrace_options Threads::Threads
+  PRIVATE octrace_warnings PkgConfig::ZSTD PkgConfig::XXHASH)
+
+add_executable(traceinfo traceinfo.c)
+target_link_libraries(traceinfo PRIVATE octrace_fmt octrace_warnings)

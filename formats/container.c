@@ -1,0 +1,63 @@
+/*
+** container.c: pieces of the trace container layer shared by the writer
+** and the reader: frame sealing and checksums, and the header rules.
+*/
+#include <math.h>
+#include <string.h>
+#include <xxhash.h>
+
+#include "fmt_container.h"
+#include "fmt_le.h"
+
+uint64_t fmt_frame_sum(const uint8_t *buf, uint32_t body_size) {
+  return XXH64(buf, (size_t)body_size + 8, 0);
+}
+
+size_t fmt_frame_seal(uint8_t *buf, uint32_t type, uint32_t body_size) {
+  fmt_put_u32(buf, type);
+  fmt_put_u32(buf + 4, body_size);
+  fmt_put_u64(buf + 8 + body_size, fmt_frame_sum(buf, body_size));
+  return (size_t)body_size + FMT_FRAME_OVERHEAD;
+}
+
+int fmt_no_nul(const char *s, size_t n) { return memchr(s, 0, n) == NULL; }
+
+int fmt_meta_key_ok(const char *key, size_t len) {
+  if (len < 1 || len > 255) return 0;
+  for (size_t i = 0; i < len; i++) {
+    unsigned char c = (unsigned char)key[i];
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+          c == '_' || c == '.' || c == '-'))
+      return 0;
+  }
+  return 1;
+}
+
+static int finite3(const double v[3]) {
+  return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+}
+
+/* The HEAD rules of trace_container.md, in table order. */
+fmt_status fmt_header_check(const fmt_trace_header *h, const char **what) {
+#define BAD(st, msg) do { *what = msg; return st; } while (0)
+  if (h->depth < 1 || h->depth > FMT_MORTON_MAX_DEPTH) BAD(FMT_E_CORRUPT, "depth not in 1..21");
+  if (h->assign > FMT_ASSIGN_OCTANT) BAD(FMT_E_CORRUPT, "unknown assign");
+  if (h->traversal > FMT_TRAV_SHORTSTACK) BAD(FMT_E_CORRUPT, "unknown traversal");
+  if (h->precision > FMT_PREC_EXACT) BAD(FMT_E_CORRUPT, "unknown precision");
+  if (h->projection > FMT_PROJ_ORTHO) BAD(FMT_E_CORRUPT, "unknown projection");
+  if (h->traversal == FMT_TRAV_SHORTSTACK ? h->traversal_param == 0 : h->traversal_param != 0)
+    BAD(FMT_E_CORRUPT, "traversal_param does not fit the traversal");
+  if (h->width < 1 || h->height < 1) BAD(FMT_E_CORRUPT, "empty image");
+  if (h->tile < 1) BAD(FMT_E_CORRUPT, "tile size 0");
+  if (h->units < 1 || h->units > FMT_MAX_UNITS) BAD(FMT_E_CORRUPT, "units not in 1..65535");
+  if (!finite3(h->root_origin) || !isfinite(h->root_size) || !(h->root_size > 0))
+    BAD(FMT_E_CORRUPT, "bad root cube");
+  if (!finite3(h->eye) || !finite3(h->target) || !finite3(h->up) || !isfinite(h->fov))
+    BAD(FMT_E_CORRUPT, "non-finite camera");
+  if (h->projection == FMT_PROJ_PERSPECTIVE ? !(h->fov > 0 && h->fov < 180) : !(h->fov > 0))
+    BAD(FMT_E_CORRUPT, "fov out of range");
+  size_t sl = strnlen(h->scene, sizeof h->scene), cl = strnlen(h->creator, sizeof h->creator);
+  if (sl > FMT_NAME_MAX || cl > FMT_NAME_MAX) BAD(FMT_E_CORRUPT, "name longer than 255 bytes");
+  return FMT_OK;
+#undef BAD
+}

@@ -1,0 +1,62 @@
+/*
+** fmt_records.h: the trace record layer and the node set (internal).
+**
+** The record layer (trace_records.md) turns the reads of one chunk into a
+** byte stream and back.  It knows nothing of files: the container code in
+** trace_write.c and trace_read.c hands it buffers.  The node set is the
+** exact distinct-node counter behind the footer's footprints; the writer
+** fills one per unit and the verifier rebuilds them.
+*/
+#ifndef OCTRACE_FMT_RECORDS_H
+#define OCTRACE_FMT_RECORDS_H
+#include "fmt.h"
+
+/* Record-layer symbols (trace_records.md, "Symbols"). */
+#define FMT_SYM_STEP_END 0xA8u  /* STEP k,o is k*8+o, below this value */
+#define FMT_SYM_ROOT 0xF0u
+#define FMT_SYM_JUMP 0xF1u
+#define FMT_SYM_RAY 0xF2u
+/* Worst-case stream bytes: one code is at most a JUMP with a 10-byte
+** varint, one ray header at most RAY plus a 5-byte varint (n < 2^22). */
+#define FMT_REC_MAX_PER_ACCESS 11u
+#define FMT_REC_MAX_PER_RAY 6u
+
+/* Encoder of one chunk's stream. */
+typedef struct fmt_renc {
+  uint8_t *buf;          /* the stream so far */
+  size_t len;            /* bytes used */
+  size_t cap;            /* bytes allocated */
+  uint64_t prev;         /* last code produced in this chunk, 0 = none */
+  int prefix;            /* record-layer P */
+} fmt_renc;
+
+/* Start a new chunk (keeps the buffer). */
+void fmt_renc_reset(fmt_renc *e);
+void fmt_renc_free(fmt_renc *e);
+/* Append one ray whose first `copy` codes equal the first `copy` codes of
+** the chunk's previous ray (copy must be 0 when prefix mode is off or this
+** is the chunk's first ray).  Codes must be valid. */
+fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy);
+
+/* Decode a whole stream.  codes has room for A codes, ray_start for R + 1
+** offsets.  On error returns FMT_E_SYMBOL or FMT_E_CORRUPT and points
+** *what at a static phrase naming the broken rule. */
+fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
+                          uint32_t R, uint32_t A, uint64_t *codes,
+                          uint32_t *ray_start, const char **what);
+
+/* Exact set of node codes, with a count per depth. */
+typedef struct fmt_nodeset {
+  uint64_t *slot;        /* open addressing, 0 = empty; capacity is a power of 2 */
+  size_t mask;           /* capacity - 1 */
+  size_t count;          /* codes in the set */
+  uint64_t per_depth[FMT_MORTON_MAX_DEPTH]; /* codes in the set per depth */
+} fmt_nodeset;
+
+void fmt_nodeset_init(fmt_nodeset *s);
+void fmt_nodeset_free(fmt_nodeset *s);
+/* Insert; returns FMT_E_NOMEM when it cannot grow. */
+fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code);
+/* Insert every code of another set. */
+fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src);
+#endif

@@ -1,0 +1,513 @@
+/*
+** trace_write.c: the streaming trace writer (trace_container.md, "Writing").
+**
+** A writer owns one atomic output file (fmt_afile) and one state per
+** execution unit.  A unit's state holds the record-layer stream of its open
+** chunk, the codes of its previous ray (for prefix mode), its running totals
+** and its footprint set.  fmt_tw_ray() touches only the state of its unit,
+** so units may be fed from different threads without locks.
+**
+** Where finished chunks go:
+**   - with one unit, straight to the output file;
+**   - with several, to the unit's own spool, an anonymous temporary file
+**     (tmpfile()), copied into the output in unit order by fmt_tw_close().
+** Either way the output bytes depend only on the sequence of calls per
+** unit, never on thread timing.  Metadata frames go straight to the output
+** when they are added.
+**
+** Memory is bounded by the chunk size (the stream buffer, about 1-3 bytes
+** per read of the open chunk), the longest ray, and the footprint (16 bytes
+** per distinct node in the set, at half load), never by the trace length.
+*/
+#include <assert.h>
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zstd.h>
+
+#include "fmt_container.h"
+#include "fmt_internal.h"
+#include "fmt_le.h"
+#include "fmt_records.h"
+
+/* Where one stream of frames goes, and how far it has got. */
+typedef struct tw_sink {
+  FILE *f;                 /* the output, or a unit's spool */
+  uint64_t off;            /* bytes written to f so far */
+} tw_sink;
+
+/* One frame of the index as the writer remembers it. */
+typedef struct tw_entry {
+  uint32_t type;           /* frame type */
+  fmt_chunk_info ci;       /* offset relative to the frame's sink until close */
+} tw_entry;
+
+typedef struct tw_unit {
+  fmt_renc enc;            /* stream of the open chunk */
+  uint64_t *last;          /* codes of the previous ray */
+  size_t last_len;         /* its length */
+  size_t last_cap;         /* allocated codes in last */
+  uint64_t chunk_first_ray;/* unit-local index of the open chunk's first ray */
+  uint32_t chunk_rays;     /* rays in the open chunk */
+  uint32_t chunk_reads;    /* reads in the open chunk */
+  uint32_t chunk_hits;     /* hits in the open chunk */
+  fmt_unit_stats st;       /* totals so far (footprints filled at close) */
+  fmt_nodeset set;         /* distinct nodes read by the unit */
+  tw_sink own;             /* the unit's spool (f NULL when direct) */
+  tw_sink *sink;           /* &own, or the writer's output */
+  tw_entry *ent;           /* frames written by this unit */
+  size_t nent, cap_ent;
+  ZSTD_CCtx *cctx;         /* compression context, made on first use */
+  uint8_t *frame;          /* frame assembly buffer */
+  size_t frame_cap;
+  fmt_status err;          /* first failure of this unit, sticky */
+  int err_errno;           /* errno for FMT_E_IO */
+} tw_unit;
+
+struct fmt_trace_writer {
+  fmt_afile *af;           /* the output file */
+  tw_sink out;             /* its stream and offset */
+  fmt_trace_header h;      /* as given */
+  fmt_write_opts o;        /* as given, checked */
+  tw_unit *u;              /* h.units states */
+  tw_entry *meta;          /* meta frames, offsets absolute */
+  size_t nmeta, cap_meta;
+  int closed;              /* fmt_tw_close succeeded */
+  int failed;              /* a close failed; nothing more may be written */
+};
+
+void fmt_write_opts_default(fmt_write_opts *o) {
+  o->codec = FMT_CODEC_ZSTD;
+  o->zstd_level = 9;
+  o->chunk_accesses = 1u << 20;
+  o->ray_prefix = 1;
+}
+
+void fmt_trace_header_init(fmt_trace_header *h) {
+  memset(h, 0, sizeof *h);
+  h->version = FMT_TRACE_VERSION;
+  h->depth = 1;
+  h->root_size = 1.0;
+  h->width = h->height = 1;
+  h->tile = 1;
+  h->units = 1;
+  h->precision = FMT_PREC_DOUBLE;
+  h->eye[2] = -1.0;
+  h->up[1] = 1.0;
+  h->fov = 45.0;
+}
+
+/* ------------------------------------------------------------- helpers */
+
+static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
+  if (n && fwrite(buf, 1, n, s->f) != n) return FMT_E_IO;
+  s->off += n;
+  return FMT_OK;
+}
+
+static fmt_status grow(void **p, size_t *cap, size_t need, size_t elem) {
+  if (*cap >= need) return FMT_OK;
+  size_t c = *cap ? *cap : 16;
+  while (c < need) c *= 2;
+  void *q = realloc(*p, c * elem);
+  if (!q) return FMT_E_NOMEM;
+  *p = q;
+  *cap = c;
+  return FMT_OK;
+}
+
+static fmt_status unit_fail(tw_unit *u, fmt_status st) {
+  if (!u->err) {
+    u->err = st;
+    u->err_errno = st == FMT_E_IO ? errno : 0;
+  }
+  return st;
+}
+
+/* Close the open chunk of u, if it has rays.
+**   1. Compress (or copy) the stream behind a 40-byte frame prefix.
+**   2. Fill the DATA fields, seal the frame, write it to the unit's sink.
+**   3. Remember its index entry and reset the chunk. */
+static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
+  if (u->chunk_rays == 0) return FMT_OK;
+  const size_t hdr = 8 + FMT_DATA_FIXED;
+  size_t raw = u->enc.len;
+  size_t bound = w->o.codec == FMT_CODEC_ZSTD ? ZSTD_compressBound(raw) : raw;
+  fmt_status st = grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
+  if (st) return unit_fail(u, st);
+
+  /* 1. */
+  size_t pay;
+  if (w->o.codec == FMT_CODEC_ZSTD) {
+    if (!u->cctx && !(u->cctx = ZSTD_createCCtx())) return unit_fail(u, FMT_E_NOMEM);
+    pay = ZSTD_compressCCtx(u->cctx, u->frame + hdr, bound, u->enc.buf, raw, w->o.zstd_level);
+    if (ZSTD_isError(pay)) return unit_fail(u, FMT_E_ZSTD);
+  } else {
+    memcpy(u->frame + hdr, u->enc.buf, raw);
+    pay = raw;
+  }
+  if (FMT_DATA_FIXED + pay > FMT_FRAME_MAX_BODY) return unit_fail(u, FMT_E_LIMIT);
+
+  /* 2. */
+  uint8_t *p = u->frame + 8;
+  p = fmt_put_u32(p, unit);
+  p = fmt_put_u32(p, u->chunk_rays);
+  p = fmt_put_u64(p, u->chunk_first_ray);
+  p = fmt_put_u32(p, u->chunk_reads);
+  p = fmt_put_u32(p, u->chunk_hits);
+  p = fmt_put_u8(p, (uint8_t)w->o.codec);
+  p = fmt_put_u8(p, w->o.ray_prefix ? FMT_RF_PREFIX : 0);
+  p = fmt_put_u16(p, 0);
+  p = fmt_put_u32(p, (uint32_t)raw);
+  assert(p == u->frame + hdr);
+  uint32_t body = (uint32_t)(FMT_DATA_FIXED + pay);
+  size_t total = fmt_frame_seal(u->frame, FMT_T_DATA, body);
+  uint64_t off = u->sink->off;
+  if ((st = sink_write(u->sink, u->frame, total))) return unit_fail(u, st);
+
+  /* 3. */
+  if ((st = grow((void **)&u->ent, &u->cap_ent, u->nent + 1, sizeof *u->ent))) return unit_fail(u, st);
+  tw_entry *e = &u->ent[u->nent++];
+  e->type = FMT_T_DATA;
+  e->ci.offset = off;
+  e->ci.size = (uint32_t)total;
+  e->ci.unit = unit;
+  e->ci.first_ray = u->chunk_first_ray;
+  e->ci.ray_count = u->chunk_rays;
+  e->ci.access_count = u->chunk_reads;
+  e->ci.hit_count = u->chunk_hits;
+  u->chunk_first_ray += u->chunk_rays;
+  u->chunk_rays = u->chunk_reads = u->chunk_hits = 0;
+  fmt_renc_reset(&u->enc);
+  return FMT_OK;
+}
+
+/* Serialize the HEAD frame into buf (room for 16 + 158 + 2*255 bytes). */
+static size_t head_frame(const fmt_trace_header *h, uint8_t *buf) {
+  size_t sl = strlen(h->scene), cl = strlen(h->creator);
+  uint8_t *p = buf + 8;
+  p = fmt_put_u16(p, FMT_TRACE_VERSION);
+  p = fmt_put_u16(p, 0);
+  p = fmt_put_u8(p, (uint8_t)h->depth);
+  p = fmt_put_u8(p, h->assign);
+  p = fmt_put_u8(p, h->traversal);
+  p = fmt_put_u8(p, h->precision);
+  p = fmt_put_u8(p, h->projection);
+  p = fmt_put_u8(p, 0);
+  p = fmt_put_u16(p, h->traversal_param);
+  p = fmt_put_u32(p, h->width);
+  p = fmt_put_u32(p, h->height);
+  p = fmt_put_u32(p, h->tile);
+  p = fmt_put_u32(p, h->units);
+  p = fmt_put_u64(p, h->voxel_hash);
+  p = fmt_put_u64(p, h->voxel_count);
+  for (int i = 0; i < 3; i++) p = fmt_put_f64(p, h->root_origin[i]);
+  p = fmt_put_f64(p, h->root_size);
+  for (int i = 0; i < 3; i++) p = fmt_put_f64(p, h->eye[i]);
+  for (int i = 0; i < 3; i++) p = fmt_put_f64(p, h->target[i]);
+  for (int i = 0; i < 3; i++) p = fmt_put_f64(p, h->up[i]);
+  p = fmt_put_f64(p, h->fov);
+  assert(p == buf + 8 + FMT_HEAD_FIXED);
+  p = fmt_put_u8(p, (uint8_t)sl);
+  p = fmt_put_bytes(p, h->scene, sl);
+  p = fmt_put_u8(p, (uint8_t)cl);
+  p = fmt_put_bytes(p, h->creator, cl);
+  return fmt_frame_seal(buf, FMT_T_HEAD, (uint32_t)(p - buf - 8));
+}
+
+/* --------------------------------------------------------------- public */
+
+/* Create a writer.
+**   1. Check the options and the header (the reader's own rules).
+**   2. Open the atomic output and write the magic and HEAD.
+**   3. Make the unit states; with several units, give each a spool. */
+fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
+                         const fmt_write_opts *opts, fmt_trace_writer **out,
+                         fmt_error *err) {
+  *out = NULL;
+  fmt_write_opts o;
+  if (opts) o = *opts; else fmt_write_opts_default(&o);
+  const char *what = NULL;
+
+  /* 1. */
+  if (o.codec != FMT_CODEC_RAW && o.codec != FMT_CODEC_ZSTD)
+    return fmt_seterr(err, FMT_E_ARG, -1, -1, "unknown codec");
+  if (o.codec == FMT_CODEC_ZSTD && (o.zstd_level < 1 || o.zstd_level > ZSTD_maxCLevel()))
+    return fmt_seterr(err, FMT_E_ARG, -1, -1, "zstd level not in 1..22");
+  if (o.chunk_accesses < 1 || o.chunk_accesses > FMT_CHUNK_MAX_ACCESSES)
+    return fmt_seterr(err, FMT_E_ARG, -1, -1, "chunk_accesses not in 1..2^22");
+  if (fmt_header_check(h, &what)) return fmt_seterr(err, FMT_E_ARG, -1, -1, what);
+  if (!fmt_no_nul(h->scene, strlen(h->scene)) || !fmt_no_nul(h->creator, strlen(h->creator)))
+    return fmt_seterr(err, FMT_E_ARG, -1, -1, "name");
+
+  fmt_trace_writer *w = calloc(1, sizeof *w);
+  if (!w) return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
+  o.ray_prefix = !!o.ray_prefix;
+  w->h = *h;
+  w->h.version = FMT_TRACE_VERSION;
+  w->o = o;
+
+  /* 2. */
+  fmt_status st = fmt_afile_open(path, &w->af, err);
+  if (st) { free(w); return st; }
+  w->out.f = fmt_afile_stream(w->af);
+  uint8_t head[16 + FMT_HEAD_FIXED + 2 + 2 * FMT_NAME_MAX];
+  size_t hn = head_frame(&w->h, head);
+  if (sink_write(&w->out, FMT_MAGIC, 8) || sink_write(&w->out, head, hn)) {
+    fmt_seterr(err, FMT_E_IO, -1, -1, "writing the header");
+    fmt_tw_free(w);
+    return FMT_E_IO;
+  }
+
+  /* 3. */
+  w->u = calloc(h->units, sizeof *w->u);
+  if (!w->u) { fmt_tw_free(w); return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); }
+  for (uint32_t i = 0; i < h->units; i++) {
+    tw_unit *u = &w->u[i];
+    u->enc.prefix = w->o.ray_prefix;
+    fmt_nodeset_init(&u->set);
+    if (h->units == 1) {
+      u->sink = &w->out;
+    } else {
+      u->own.f = tmpfile();
+      if (!u->own.f) {
+        fmt_seterr(err, FMT_E_IO, -1, -1, "creating a unit spool file");
+        fmt_tw_free(w);
+        return FMT_E_IO;
+      }
+      u->sink = &u->own;
+    }
+  }
+  *out = w;
+  return FMT_OK;
+}
+
+/* Append one ray (see fmt.h).
+**   1. Check the codes and count them per depth.
+**   2. Close the open chunk first if the ray would overflow its limits.
+**   3. Find the common prefix with the unit's previous ray; encode.
+**   4. Add the codes past the prefix to the footprint: the prefix codes
+**      were read by the previous ray and are in the set already.
+**   5. Keep the ray as `last`; close the chunk once it is big enough. */
+fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
+                      size_t n, int hit) {
+  if (!w || w->closed || w->failed) return FMT_E_STATE;
+  if (unit >= w->h.units || (n && !codes)) return FMT_E_ARG;
+  tw_unit *u = &w->u[unit];
+  if (u->err) return u->err;
+  if (n > FMT_CHUNK_MAX_ACCESSES) return unit_fail(u, FMT_E_LIMIT);
+
+  /* 1. */
+  uint64_t lv[FMT_MORTON_MAX_DEPTH] = {0};
+  const unsigned D = w->h.depth;
+  for (size_t i = 0; i < n; i++) {
+    uint64_t c = codes[i];
+    if (!fmt_morton_valid(c)) return FMT_E_ARG;
+    unsigned d = fmt_morton_depth(c);
+    if (d >= D) return FMT_E_ARG;
+    lv[d]++;
+  }
+
+  /* 2. */
+  fmt_status st;
+  if (u->chunk_rays >= FMT_CHUNK_MAX_RAYS || u->chunk_reads + n > FMT_CHUNK_MAX_ACCESSES)
+    if ((st = unit_flush(w, u, unit))) return st;
+
+  /* 3. */
+  size_t lcp = 0, m = n < u->last_len ? n : u->last_len;
+  while (lcp < m && codes[lcp] == u->last[lcp]) lcp++;
+  size_t copy = (w->o.ray_prefix && u->chunk_rays > 0) ? lcp : 0;
+  if ((st = fmt_renc_ray(&u->enc, codes, n, copy))) return unit_fail(u, st);
+
+  /* 4. */
+  for (size_t i = lcp; i < n; i++)
+    if ((st = fmt_nodeset_add(&u->set, codes[i]))) return unit_fail(u, st);
+
+  /* 5. */
+  if ((st = grow((void **)&u->last, &u->last_cap, n, sizeof *u->last))) return unit_fail(u, st);
+  if (n > lcp) memcpy(u->last + lcp, codes + lcp, (n - lcp) * sizeof *codes);
+  u->last_len = n;
+  u->chunk_rays++;
+  u->chunk_reads += (uint32_t)n;
+  u->chunk_hits += hit ? 1 : 0;
+  u->st.rays++;
+  u->st.hits += hit ? 1 : 0;
+  u->st.accesses += n;
+  for (unsigned d = 0; d < D; d++) u->st.level_accesses[d] += lv[d];
+  if (u->chunk_reads >= w->o.chunk_accesses) return unit_flush(w, u, unit);
+  return FMT_OK;
+}
+
+fmt_status fmt_tw_meta(fmt_trace_writer *w, const char *key, const char *value) {
+  if (!w || w->closed || w->failed) return FMT_E_STATE;
+  size_t kl = strlen(key), vl = strlen(value);
+  if (!fmt_meta_key_ok(key, kl) || vl > FMT_META_MAX_VALUE) return FMT_E_ARG;
+  size_t body = 5 + kl + vl;
+  uint8_t *buf = malloc(body + FMT_FRAME_OVERHEAD);
+  if (!buf) return FMT_E_NOMEM;
+  uint8_t *p = buf + 8;
+  p = fmt_put_u8(p, (uint8_t)kl);
+  p = fmt_put_bytes(p, key, kl);
+  p = fmt_put_u32(p, (uint32_t)vl);
+  p = fmt_put_bytes(p, value, vl);
+  size_t total = fmt_frame_seal(buf, FMT_T_META, (uint32_t)body);
+  uint64_t off = w->out.off;
+  fmt_status st = sink_write(&w->out, buf, total);
+  free(buf);
+  if (st) return st;
+  if ((st = grow((void **)&w->meta, &w->cap_meta, w->nmeta + 1, sizeof *w->meta))) return st;
+  tw_entry *e = &w->meta[w->nmeta++];
+  memset(e, 0, sizeof *e);
+  e->type = FMT_T_META;
+  e->ci.offset = off;
+  e->ci.size = (uint32_t)total;
+  return FMT_OK;
+}
+
+static int entry_cmp(const void *a, const void *b) {
+  const tw_entry *x = a, *y = b;
+  return x->ci.offset < y->ci.offset ? -1 : x->ci.offset > y->ci.offset;
+}
+
+/* Copy a spool into the output. */
+static fmt_status copy_spool(fmt_trace_writer *w, tw_unit *u) {
+  uint8_t buf[1 << 16];
+  if (fflush(u->own.f) || fseeko(u->own.f, 0, SEEK_SET)) return FMT_E_IO;
+  uint64_t left = u->own.off;
+  while (left) {
+    size_t k = left < sizeof buf ? (size_t)left : sizeof buf;
+    if (fread(buf, 1, k, u->own.f) != k) return FMT_E_IO;
+    fmt_status st = sink_write(&w->out, buf, k);
+    if (st) return st;
+    left -= k;
+  }
+  return FMT_OK;
+}
+
+/* Finish the trace.
+**   1. Close every unit's open chunk; stop at the first unit failure.
+**   2. Append the spools in unit order, rebasing their index offsets.
+**   3. Footprints: per unit from its set; the union by merging the sets.
+**   4. Write FOOT (index in file order, unit stats, union footprints) and
+**      the end marker, then commit the atomic file. */
+fmt_status fmt_tw_close(fmt_trace_writer *w, fmt_error *err) {
+  if (!w || w->closed || w->failed) return fmt_seterr(err, FMT_E_STATE, -1, -1, "writer closed");
+  const uint32_t K = w->h.units, D = w->h.depth;
+  fmt_status st = FMT_OK;
+  tw_entry *all = NULL;
+  uint8_t *foot = NULL;
+  w->failed = 1; /* until proven otherwise */
+
+  /* 1. */
+  for (uint32_t i = 0; i < K; i++) {
+    tw_unit *u = &w->u[i];
+    if (!u->err) unit_flush(w, u, i);
+    if (u->err) {
+      errno = u->err_errno;
+      char what[64];
+      snprintf(what, sizeof what, "writing unit %u", (unsigned)i);
+      return fmt_seterr(err, u->err, -1, -1, what);
+    }
+  }
+
+  /* 2. */
+  size_t ne = w->nmeta;
+  for (uint32_t i = 0; i < K; i++) ne += w->u[i].nent;
+  all = malloc((ne ? ne : 1) * sizeof *all);
+  if (!all) return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
+  size_t k = 0;
+  for (size_t i = 0; i < w->nmeta; i++) all[k++] = w->meta[i];
+  for (uint32_t i = 0; i < K; i++) {
+    tw_unit *u = &w->u[i];
+    uint64_t base = 0;
+    if (u->own.f) {
+      base = w->out.off;
+      if ((st = copy_spool(w, u))) { fmt_seterr(err, st, -1, -1, "copying a unit spool"); goto done; }
+    }
+    for (size_t j = 0; j < u->nent; j++) {
+      all[k] = u->ent[j];
+      all[k++].ci.offset += base;
+    }
+  }
+  qsort(all, ne, sizeof *all, entry_cmp);
+
+  /* 3. */
+  uint64_t total_fp[FMT_MORTON_MAX_DEPTH] = {0};
+  for (uint32_t i = 0; i < K; i++)
+    memcpy(w->u[i].st.level_footprint, w->u[i].set.per_depth, sizeof total_fp);
+  for (uint32_t i = 1; i < K; i++) {
+    if ((st = fmt_nodeset_merge(&w->u[0].set, &w->u[i].set))) { fmt_seterr(err, st, -1, -1, NULL); goto done; }
+    fmt_nodeset_free(&w->u[i].set);
+  }
+  memcpy(total_fp, w->u[0].set.per_depth, sizeof total_fp);
+
+  /* 4. */
+  uint64_t body = fmt_foot_body_size(ne, K, D);
+  if (body > FMT_FRAME_MAX_BODY) { st = fmt_seterr(err, FMT_E_LIMIT, -1, -1, "footer too large"); goto done; }
+  foot = malloc((size_t)body + FMT_FRAME_OVERHEAD + FMT_TRAILER);
+  if (!foot) { st = fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); goto done; }
+  uint8_t *p = foot + 8;
+  p = fmt_put_u32(p, (uint32_t)ne);
+  p = fmt_put_u32(p, K);
+  p = fmt_put_u8(p, (uint8_t)D);
+  p = fmt_put_u8(p, 0);
+  p = fmt_put_u16(p, 0);
+  for (size_t i = 0; i < ne; i++) {
+    const fmt_chunk_info *c = &all[i].ci;
+    p = fmt_put_u32(p, all[i].type);
+    p = fmt_put_u32(p, c->size);
+    p = fmt_put_u64(p, c->offset);
+    p = fmt_put_u32(p, c->unit);
+    p = fmt_put_u32(p, c->ray_count);
+    p = fmt_put_u64(p, c->first_ray);
+    p = fmt_put_u32(p, c->access_count);
+    p = fmt_put_u32(p, c->hit_count);
+  }
+  for (uint32_t i = 0; i < K; i++) {
+    const fmt_unit_stats *s = &w->u[i].st;
+    p = fmt_put_u64(p, s->rays);
+    p = fmt_put_u64(p, s->hits);
+    p = fmt_put_u64(p, s->accesses);
+    for (uint32_t d = 0; d < D; d++) {
+      p = fmt_put_u64(p, s->level_accesses[d]);
+      p = fmt_put_u64(p, s->level_footprint[d]);
+    }
+  }
+  for (uint32_t d = 0; d < D; d++) p = fmt_put_u64(p, total_fp[d]);
+  assert((uint64_t)(p - foot - 8) == body);
+  uint64_t foot_off = w->out.off;
+  size_t total = fmt_frame_seal(foot, FMT_T_FOOT, (uint32_t)body);
+  p = fmt_put_u64(foot + total, foot_off);
+  fmt_put_bytes(p, FMT_END_MAGIC, 8);
+  if ((st = sink_write(&w->out, foot, total + FMT_TRAILER))) {
+    fmt_seterr(err, st, -1, -1, "writing the footer");
+    goto done;
+  }
+  if ((st = fmt_afile_commit(w->af, err))) goto done;
+  w->closed = 1;
+  w->failed = 0;
+done:
+  free(all);
+  free(foot);
+  return st;
+}
+
+void fmt_tw_free(fmt_trace_writer *w) {
+  if (!w) return;
+  if (w->u) {
+    for (uint32_t i = 0; i < w->h.units; i++) {
+      tw_unit *u = &w->u[i];
+      fmt_renc_free(&u->enc);
+      free(u->last);
+      fmt_nodeset_free(&u->set);
+      if (u->own.f) fclose(u->own.f);
+      free(u->ent);
+      ZSTD_freeCCtx(u->cctx);
+      free(u->frame);
+    }
+    free(w->u);
+  }
+  free(w->meta);
+  fmt_afile_free(w->af); /* discards the file unless committed */
+  free(w);
+}

@@ -1,0 +1,1 @@
+# sweeps/: see README.md in this folder.

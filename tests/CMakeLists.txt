@@ -1,0 +1,24 @@
+# tests/: unit tests, golden files, fuzz targets and benchmarks.
+#
+# Tests find their data through configured paths passed as compile
+# definitions (OCTRACE_TESTDATA, OCTRACE_BINDIR), never by probing relative
+# paths.  octrace_test(NAME SOURCES...) builds one C test program, links the
+# formats library and registers it with ctest.
+set(OCTRACE_TESTDATA ${CMAKE_CURRENT_SOURCE_DIR})
+set(OCTRACE_BINDIR ${CMAKE_BINARY_DIR}/bin)
+
+function(octrace_test name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    OCTRACE_TESTDATA="${OCTRACE_TESTDATA}" OCTRACE_BINDIR="${OCTRACE_BINDIR}")
+  target_link_libraries(${name} PRIVATE octrace_fmt octrace_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+octrace_test(test_morton test_morton.c)
+octrace_test(test_afile test_afile.c)
+octrace_test(test_trace test_trace.c)
+
+add_subdirectory(bench)

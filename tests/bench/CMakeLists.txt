@@ -1,0 +1,18 @@
+# tests/bench/: benchmarks and the synthetic-trace generator.
+#
+#   octrace_synth  static library: the synthetic sphere-shell scene and its
+#                  ordered traversal (synth.h), for benchmarks and tests;
+#                  link it to get tests/bench on the include path.
+#   bench_trace    trace format vs raw uint64 + zstd: size and decode speed.
+#                  A benchmark, not a timed test: ctest only runs its
+#                  --smoke mode (bench_trace_smoke), which checks that every
+#                  setting round-trips and ignores the speeds.
+add_library(octrace_synth STATIC synth.c)
+target_include_directories(octrace_synth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(octrace_synth PUBLIC octrace_fmt m PRIVATE octrace_warnings)
+
+add_executable(bench_trace bench_trace.c synth.c)
+target_include_directories(bench_trace PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bench_trace PRIVATE octrace_fmt octrace_warnings PkgConfig::ZSTD m)
+
+add_test(NAME bench_trace_smoke COMMAND bench_trace --smoke)

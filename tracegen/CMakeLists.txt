@@ -1,0 +1,1 @@
+# tracegen/: see README.md in this folder.
