@@ -46,6 +46,13 @@ if(OCTRACE_SANITIZE)
     -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(octrace_options INTERFACE -fsanitize=address,undefined)
 endif()
+if(OCTRACE_FUZZ)
+  # Coverage instrumentation for every library, so that the fuzz targets
+  # see the decoders' branches; the targets add -fsanitize=fuzzer.
+  target_compile_options(octrace_options INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  target_link_options(octrace_options INTERFACE -fsanitize=address,undefined)
+endif()
 set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_CXX_EXTENSIONS OFF)
 

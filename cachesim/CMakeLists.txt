@@ -1,1 +1,1 @@
-# cachesim/: see README.md in this folder.
+# cachesim/: nothing is built here yet; see README.md in this folder.

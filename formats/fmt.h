@@ -221,10 +221,12 @@ typedef struct fmt_write_opts {
                                     smaller and slower to write; decode speed
                                     barely changes */
   uint32_t chunk_accesses;       /* a chunk is closed at the first ray boundary
-                                    past this many reads; default 1<<20.
-                                    Larger chunks compress a little better and
-                                    take more memory per unit (about 2 bytes per
-                                    access while buffered) */
+                                    past this many reads, 1..2^22; default
+                                    2^22.  Larger chunks compress better (the
+                                    benchmark trace: 0.152 B/access at 2^20,
+                                    0.148 at 2^22) and cost more memory: the
+                                    writer buffers about 0.5 bytes per read of
+                                    an open chunk, a decoder 8 bytes per read */
   int ray_prefix;                /* 1 (default): encode each ray as the prefix
                                     it shares with the unit's previous ray plus
                                     the rest; 0: plain walk */

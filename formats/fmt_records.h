@@ -23,15 +23,21 @@
 
 /* Encoder of one chunk's stream. */
 typedef struct fmt_renc {
-  uint8_t *buf;          /* the stream so far */
+  uint8_t *buf;          /* the symbol section so far */
   size_t len;            /* bytes used */
   size_t cap;            /* bytes allocated */
+  uint8_t *cnt;          /* prefix mode: the copy-count section so far */
+  size_t cnt_len, cnt_cap;
+  uint8_t *out;          /* the assembled stream (prefix mode) */
+  size_t out_cap;
   uint64_t prev;         /* last code produced in this chunk, 0 = none */
   int prefix;            /* record-layer P */
 } fmt_renc;
 
-/* Start a new chunk (keeps the buffer). */
+/* Start a new chunk (keeps the buffers). */
 void fmt_renc_reset(fmt_renc *e);
+/* The chunk's whole stream so far, valid until the next call on e. */
+fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len);
 void fmt_renc_free(fmt_renc *e);
 /* Append one ray whose first `copy` codes equal the first `copy` codes of
 ** the chunk's previous ray (copy must be 0 when prefix mode is off or this
@@ -45,11 +51,26 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
                           uint32_t R, uint32_t A, uint64_t *codes,
                           uint32_t *ray_start, const char **what);
 
-/* Exact set of node codes, with a count per depth. */
+/* Exact set of node codes, with a count per depth.  A code c != 1 is kept
+** as one bit, octant(c), of the 8-bit mask of its parent p = c >> 3, and
+** masks are stored in blocks of 64 consecutive parents (p >> 6 names the
+** block, p & 63 the mask in it: one 64-byte cache line).  Morton order
+** keeps spatial neighbours in one block, so the reads of a coherent
+** traversal mostly land in the block used last at the same depth, which a
+** per-depth cache finds without hashing.  A hash table maps block names to blocks.
+** The root, which has no parent, is a flag. */
 typedef struct fmt_nodeset {
-  uint64_t *slot;        /* open addressing, 0 = empty; capacity is a power of 2 */
-  size_t mask;           /* capacity - 1 */
+  uint64_t *bkey;        /* block name + 1 per table slot, 0 = empty */
+  uint32_t *bidx;        /* the slot's block index in masks */
+  size_t tmask;          /* table capacity - 1 (a power of 2) */
+  uint8_t *masks;        /* nblocks blocks of 64 masks */
+  size_t nblocks;        /* blocks in use */
+  size_t cap_blocks;     /* blocks allocated */
+  uint64_t last_name[FMT_MORTON_MAX_DEPTH]; /* per parent depth: block
+                            name + 1 of the last block used, 0 none */
+  size_t last_idx[FMT_MORTON_MAX_DEPTH];     /* its index */
   size_t count;          /* codes in the set */
+  int has_root;          /* the root is in the set */
   uint64_t per_depth[FMT_MORTON_MAX_DEPTH]; /* codes in the set per depth */
 } fmt_nodeset;
 

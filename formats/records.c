@@ -33,24 +33,46 @@
 /* ---------------------------------------------------------------- encoder */
 
 void fmt_renc_reset(fmt_renc *e) {
-  e->len = 0;
+  e->len = e->cnt_len = 0;
   e->prev = 0;
 }
 
 void fmt_renc_free(fmt_renc *e) {
   free(e->buf);
-  e->buf = NULL;
-  e->len = e->cap = 0;
+  free(e->cnt);
+  free(e->out);
+  e->buf = e->cnt = e->out = NULL;
+  e->len = e->cap = e->cnt_len = e->cnt_cap = e->out_cap = 0;
 }
 
-static fmt_status renc_reserve(fmt_renc *e, size_t need) {
-  if (e->cap - e->len >= need) return FMT_OK;
-  size_t cap = e->cap ? e->cap : 65536;
-  while (cap - e->len < need) cap *= 2;
-  uint8_t *b = realloc(e->buf, cap);
+/* Make room for `need` more bytes after `len` in *buf. */
+static fmt_status reserve(uint8_t **buf, size_t *cap, size_t len, size_t need) {
+  if (*cap - len >= need) return FMT_OK;
+  size_t c = *cap ? *cap : 65536;
+  while (c - len < need) c *= 2;
+  uint8_t *b = realloc(*buf, c);
   if (!b) return FMT_E_NOMEM;
-  e->buf = b;
-  e->cap = cap;
+  *buf = b;
+  *cap = c;
+  return FMT_OK;
+}
+
+/* Plain mode: the symbol section is the stream.  Prefix mode: the stream
+** is varint(count section length), the count section, the symbols. */
+fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len) {
+  if (!e->prefix) {
+    *s = e->buf;
+    *len = e->len;
+    return FMT_OK;
+  }
+  size_t need = 10 + e->cnt_len + e->len;
+  fmt_status st = reserve(&e->out, &e->out_cap, 0, need);
+  if (st) return st;
+  size_t n = fmt_put_varint(e->out, e->cnt_len);
+  if (e->cnt_len) memcpy(e->out + n, e->cnt, e->cnt_len);
+  if (e->len) memcpy(e->out + n + e->cnt_len, e->buf, e->len);
+  *s = e->out;
+  *len = n + e->cnt_len + e->len;
   return FMT_OK;
 }
 
@@ -62,7 +84,8 @@ static fmt_status renc_reserve(fmt_renc *e, size_t need) {
 fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy) {
   assert(copy <= n);
   assert(e->prefix || copy == 0);
-  fmt_status st = renc_reserve(e, FMT_REC_MAX_PER_RAY + (n - copy) * FMT_REC_MAX_PER_ACCESS);
+  fmt_status st = reserve(&e->buf, &e->cap, e->len, 1 + (n - copy) * FMT_REC_MAX_PER_ACCESS);
+  if (!st && e->prefix) st = reserve(&e->cnt, &e->cnt_cap, e->cnt_len, 10);
   if (st) return st;
   uint8_t *p = e->buf + e->len;
   uint64_t prev = e->prev;
@@ -70,7 +93,7 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
   /* 1. */
   *p++ = FMT_SYM_RAY;
   if (e->prefix) {
-    p += fmt_put_varint(p, copy);
+    e->cnt_len += fmt_put_varint(e->cnt + e->cnt_len, copy);
     if (copy) prev = codes[copy - 1];
   }
 
@@ -101,10 +124,11 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
 /* ---------------------------------------------------------------- decoder */
 
 /* Decode a stream (trace_records.md).
-**   1. STEP, the common case, is decoded inline: with q = depth(prev) - k,
-**      the new code has depth q + 1, and rules 2 and 3 together say
-**      0 <= q < D - 1, one unsigned compare.  depth(prev) is kept as -1
-**      while there is no prev, which makes q negative, so rule 2's
+**   0. In prefix mode, split off the copy-count section.
+**   1. STEP, the common case, is decoded inline: with pd = depth(prev) - k,
+**      the new code has depth pd + 1, and rules 2 and 3 together say
+**      0 <= pd < D - 1, one unsigned compare.  depth(prev) is kept as -1
+**      while there is no prev, which makes pd negative, so rule 2's
 **      "prev = 0" case fails the same compare.
 **   2. ROOT and JUMP check rule 6 (a ray must be open) and rule 3.
 **   3. RAY records the offset, and in prefix mode copies the first n codes
@@ -114,29 +138,39 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
                           uint32_t R, uint32_t A, uint64_t *codes,
                           uint32_t *ray_start, const char **what) {
   const uint8_t *p = s, *end = s + len;
+  const uint8_t *q = NULL, *qend = NULL; /* prefix mode: the count section */
   uint64_t *out = codes, *const oend = codes + A;
   uint64_t prev = 0;
   int d = -1;                       /* depth of prev, -1 when none */
-  const unsigned dm1 = D - 1;       /* q must be below this */
+  const unsigned dm1 = D - 1;       /* pd must be below this */
   uint32_t rays = 0;
   uint64_t *cur = codes;            /* start of the open ray */
   size_t last_len = 0;              /* length of the ray before it */
   const uint64_t *last = codes;
 
   assert(D >= 1 && D <= FMT_MORTON_MAX_DEPTH);
+  /* 0. */
+  if (P) {
+    uint64_t nq;
+    size_t used = fmt_get_varint(p, end, &nq);
+    if (!used || nq > (uint64_t)(end - p - used)) { *what = "bad count section length"; return FMT_E_SYMBOL; }
+    q = p + used;
+    qend = q + nq;
+    p = qend;
+  }
   while (p < end) {
     unsigned sym = *p++;
     /* 1. */
     if (LIKELY(sym < FMT_SYM_STEP_END)) {
       unsigned k = sym >> 3;
-      unsigned q = (unsigned)(d - (int)k);
-      if (UNLIKELY(q >= dm1)) {
+      unsigned pd = (unsigned)(d - (int)k);
+      if (UNLIKELY(pd >= dm1)) {
         *what = d < 0 ? "STEP with no previous node" : "STEP leaves the octree";
         return FMT_E_SYMBOL;
       }
       if (UNLIKELY(out == oend)) goto too_many;
       prev = ((prev >> (3 * k)) << 3) | (sym & 7u);
-      d = (int)q + 1;
+      d = (int)pd + 1;
       *out++ = prev;
       continue;
     }
@@ -172,9 +206,9 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
         ray_start[rays++] = (uint32_t)(out - codes);
         if (P) {
           uint64_t n;
-          size_t used = fmt_get_varint(p, end, &n);
+          size_t used = fmt_get_varint(q, qend, &n);
           if (!used) { *what = "bad RAY copy count"; return FMT_E_SYMBOL; }
-          p += used;
+          q += used;
           if (n > last_len) { *what = "RAY copies more than the previous ray"; return FMT_E_SYMBOL; }
           if (n > (uint64_t)(oend - out)) goto too_many;
           if (n) {
@@ -191,6 +225,7 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
     }
   }
   /* 4. */
+  if (q != qend) { *what = "unused copy counts"; return FMT_E_CORRUPT; }
   if (rays != R) { *what = "fewer rays than the chunk holds"; return FMT_E_CORRUPT; }
   if (out != oend) { *what = "fewer reads than the chunk holds"; return FMT_E_CORRUPT; }
   ray_start[R] = A;
@@ -205,66 +240,120 @@ no_ray:
 
 /* ---------------------------------------------------------------- node set */
 
-/* Load factor: the table doubles when it would pass half full.  Half keeps
-** linear probes short (about 1.5 slots on a hit); a fuller table saves
-** memory at the cost of longer probes. */
-#define NODESET_MIN_CAP 1024u
+/* Load factor of the block table: it doubles when it would pass half full,
+** which keeps linear probes short.  NODESET_MIN_SLOTS slots to start. */
+#define NODESET_MIN_SLOTS 256u
 
-static inline size_t nodeset_hash(uint64_t code, size_t mask) {
-  uint64_t h = code * 0x9e3779b97f4a7c15ull;
+static inline size_t nodeset_hash(uint64_t name, size_t mask) {
+  uint64_t h = name * 0x9e3779b97f4a7c15ull;
   return (size_t)(h ^ (h >> 29)) & mask;
 }
 
 void fmt_nodeset_init(fmt_nodeset *s) { memset(s, 0, sizeof *s); }
 
 void fmt_nodeset_free(fmt_nodeset *s) {
-  free(s->slot);
+  free(s->bkey);
+  free(s->bidx);
+  free(s->masks);
   fmt_nodeset_init(s);
 }
 
-static fmt_status nodeset_grow(fmt_nodeset *s) {
-  size_t cap = s->slot ? (s->mask + 1) * 2 : NODESET_MIN_CAP;
-  uint64_t *t = calloc(cap, sizeof *t);
-  if (!t) return FMT_E_NOMEM;
-  if (s->slot) {
-    for (size_t i = 0; i <= s->mask; i++) {
-      uint64_t c = s->slot[i];
-      if (!c) continue;
-      size_t j = nodeset_hash(c, cap - 1);
-      while (t[j]) j = (j + 1) & (cap - 1);
-      t[j] = c;
-    }
-    free(s->slot);
+static fmt_status nodeset_grow_table(fmt_nodeset *s) {
+  size_t cap = s->bkey ? (s->tmask + 1) * 2 : NODESET_MIN_SLOTS;
+  uint64_t *k = calloc(cap, sizeof *k);
+  uint32_t *x = malloc(cap * sizeof *x);
+  if (!k || !x) {
+    free(k);
+    free(x);
+    return FMT_E_NOMEM;
   }
-  s->slot = t;
-  s->mask = cap - 1;
+  for (size_t i = 0; s->bkey && i <= s->tmask; i++) {
+    if (!s->bkey[i]) continue;
+    size_t j = nodeset_hash(s->bkey[i], cap - 1);
+    while (k[j]) j = (j + 1) & (cap - 1);
+    k[j] = s->bkey[i];
+    x[j] = s->bidx[i];
+  }
+  free(s->bkey);
+  free(s->bidx);
+  s->bkey = k;
+  s->bidx = x;
+  s->tmask = cap - 1;
+  return FMT_OK;
+}
+
+/* The block named name1 (block name + 1), created empty when missing. */
+static fmt_status nodeset_block(fmt_nodeset *s, uint64_t name1, unsigned depth, size_t *idx) {
+  if (LIKELY(name1 == s->last_name[depth])) {
+    *idx = s->last_idx[depth];
+    return FMT_OK;
+  }
+  fmt_status st;
+  if (UNLIKELY(!s->bkey || (s->nblocks + 1) * 2 > s->tmask + 1))
+    if ((st = nodeset_grow_table(s))) return st;
+  size_t j = nodeset_hash(name1, s->tmask);
+  for (;;) {
+    uint64_t k = s->bkey[j];
+    if (k == name1) break;
+    if (!k) {
+      if (s->nblocks == s->cap_blocks) {
+        size_t c = s->cap_blocks ? s->cap_blocks * 2 : 64;
+        uint8_t *m = realloc(s->masks, c * 64);
+        if (!m) return FMT_E_NOMEM;
+        s->masks = m;
+        s->cap_blocks = c;
+      }
+      memset(s->masks + s->nblocks * 64, 0, 64);
+      s->bkey[j] = name1;
+      s->bidx[j] = (uint32_t)s->nblocks++;
+      break;
+    }
+    j = (j + 1) & s->tmask;
+  }
+  s->last_name[depth] = name1;
+  *idx = s->last_idx[depth] = s->bidx[j];
+  return FMT_OK;
+}
+
+/* Add the octants `bits` under parent p (p != 0); count the new codes. */
+static fmt_status nodeset_add_group(fmt_nodeset *s, uint64_t p, unsigned bits) {
+  size_t b;
+  unsigned pd = fmt_morton_depth(p);
+  fmt_status st = nodeset_block(s, (p >> 6) + 1, pd, &b);
+  if (UNLIKELY(st)) return st;
+  uint8_t *m = &s->masks[b * 64 + (p & 63)];
+  unsigned fresh = bits & ~(unsigned)*m;
+  if (fresh) {
+    *m = (uint8_t)(*m | fresh);
+    unsigned n = (unsigned)__builtin_popcount(fresh);
+    s->count += n;
+    s->per_depth[pd + 1] += n;
+  }
   return FMT_OK;
 }
 
 fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) {
-  assert(code != 0);
-  if (UNLIKELY(!s->slot || (s->count + 1) * 2 > s->mask + 1)) {
-    fmt_status st = nodeset_grow(s);
-    if (st) return st;
+  assert(fmt_morton_valid(code));
+  if (UNLIKELY(code == 1)) {
+    if (!s->has_root) {
+      s->has_root = 1;
+      s->count++;
+      s->per_depth[0]++;
+    }
+    return FMT_OK;
   }
-  size_t j = nodeset_hash(code, s->mask);
-  for (;;) {
-    uint64_t c = s->slot[j];
-    if (c == code) return FMT_OK;
-    if (!c) break;
-    j = (j + 1) & s->mask;
-  }
-  s->slot[j] = code;
-  s->count++;
-  s->per_depth[fmt_morton_depth(code)]++;
-  return FMT_OK;
+  return nodeset_add_group(s, code >> 3, 1u << (code & 7));
 }
 
 fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src) {
-  if (!src->slot) return FMT_OK;
-  for (size_t i = 0; i <= src->mask; i++) {
-    if (src->slot[i]) {
-      fmt_status st = fmt_nodeset_add(dst, src->slot[i]);
+  if (src->has_root && fmt_nodeset_add(dst, 1)) return FMT_E_NOMEM;
+  for (size_t i = 0; src->bkey && i <= src->tmask; i++) {
+    if (!src->bkey[i]) continue;
+    uint64_t base = (src->bkey[i] - 1) << 6;
+    const uint8_t *m = src->masks + (size_t)src->bidx[i] * 64;
+    for (unsigned o = 0; o < 64; o++) {
+      if (!m[o]) continue;
+      fmt_status st = nodeset_add_group(dst, base | o, m[o]);
       if (st) return st;
     }
   }

@@ -45,8 +45,9 @@ struct fmt_trace_reader {
   fmt_unit_stats *us;      /* per unit, from the footer */
   fmt_unit_stats total;    /* sums, and the footer's union footprints */
   fmt_chunk_info *meta_at; /* index entries of the meta frames */
-  char **meta_key;         /* meta pairs in file order (nmeta of them once */
-  char **meta_val;         /* open_meta has read them) */
+  size_t nmeta_at;
+  char **meta_key;         /* meta pairs in file order, nmeta of them */
+  char **meta_val;         /* once open_meta has read them */
   size_t nmeta;
 };
 
@@ -271,10 +272,10 @@ static fmt_status open_foot(fmt_trace_reader *r, fmt_error *err) {
         st = fmt_seterr(err, FMT_E_RESERVED, fo, i, "index entry of a meta frame");
         goto out;
       }
-      fmt_chunk_info *m = realloc(r->meta_at, (r->nmeta + 1) * sizeof *m);
+      fmt_chunk_info *m = realloc(r->meta_at, (r->nmeta_at + 1) * sizeof *m);
       if (!m) { st = fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); goto out; }
       r->meta_at = m;
-      r->meta_at[r->nmeta++] = c;
+      r->meta_at[r->nmeta_at++] = c;
     } else if (crit) {
       st = fmt_seterr(err, FMT_E_CHUNK_TYPE, (int64_t)c.offset, i, "unknown critical frame");
       goto out;
@@ -325,8 +326,7 @@ out:
 
 /* Read the meta frames whose places open_foot noted. */
 static fmt_status open_meta(fmt_trace_reader *r, fmt_error *err) {
-  size_t n = r->nmeta;
-  r->nmeta = 0;
+  size_t n = r->nmeta_at;
   if (!n) return FMT_OK;
   r->meta_key = calloc(n, sizeof *r->meta_key);
   r->meta_val = calloc(n, sizeof *r->meta_val);

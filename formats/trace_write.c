@@ -15,9 +15,10 @@
 ** unit, never on thread timing.  Metadata frames go straight to the output
 ** when they are added.
 **
-** Memory is bounded by the chunk size (the stream buffer, about 1-3 bytes
-** per read of the open chunk), the longest ray, and the footprint (16 bytes
-** per distinct node in the set, at half load), never by the trace length.
+** Memory is bounded by the chunk size (the stream buffer, about 0.5 bytes
+** per read of the open chunk on coherent traces, 11 at worst), the longest
+** ray, and the footprint set (fmt_nodeset: 64 bytes per block of 64
+** parents), never by the trace length.
 */
 #include <assert.h>
 #include <errno.h>
@@ -79,7 +80,7 @@ struct fmt_trace_writer {
 void fmt_write_opts_default(fmt_write_opts *o) {
   o->codec = FMT_CODEC_ZSTD;
   o->zstd_level = 9;
-  o->chunk_accesses = 1u << 20;
+  o->chunk_accesses = FMT_CHUNK_MAX_ACCESSES;
   o->ray_prefix = 1;
 }
 
@@ -131,19 +132,22 @@ static fmt_status unit_fail(tw_unit *u, fmt_status st) {
 static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   if (u->chunk_rays == 0) return FMT_OK;
   const size_t hdr = 8 + FMT_DATA_FIXED;
-  size_t raw = u->enc.len;
+  const uint8_t *stream;
+  size_t raw;
+  fmt_status st = fmt_renc_stream(&u->enc, &stream, &raw);
+  if (st) return unit_fail(u, st);
   size_t bound = w->o.codec == FMT_CODEC_ZSTD ? ZSTD_compressBound(raw) : raw;
-  fmt_status st = grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
+  st = grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
   if (st) return unit_fail(u, st);
 
   /* 1. */
   size_t pay;
   if (w->o.codec == FMT_CODEC_ZSTD) {
     if (!u->cctx && !(u->cctx = ZSTD_createCCtx())) return unit_fail(u, FMT_E_NOMEM);
-    pay = ZSTD_compressCCtx(u->cctx, u->frame + hdr, bound, u->enc.buf, raw, w->o.zstd_level);
+    pay = ZSTD_compressCCtx(u->cctx, u->frame + hdr, bound, stream, raw, w->o.zstd_level);
     if (ZSTD_isError(pay)) return unit_fail(u, FMT_E_ZSTD);
   } else {
-    memcpy(u->frame + hdr, u->enc.buf, raw);
+    memcpy(u->frame + hdr, stream, raw);
     pay = raw;
   }
   if (FMT_DATA_FIXED + pay > FMT_FRAME_MAX_BODY) return unit_fail(u, FMT_E_LIMIT);

@@ -1,1 +1,1 @@
-# sweeps/: see README.md in this folder.
+# sweeps/: nothing is built here yet; see README.md in this folder.

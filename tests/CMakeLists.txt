@@ -20,5 +20,19 @@ endfunction()
 octrace_test(test_morton test_morton.c)
 octrace_test(test_afile test_afile.c)
 octrace_test(test_trace test_trace.c)
+octrace_test(test_records test_records.c)
+target_include_directories(test_records PRIVATE ${CMAKE_SOURCE_DIR}/formats)
 
 add_subdirectory(bench)
+
+# Golden files: make_golden remakes tests/golden/trace (run by hand, see its
+# header); golden_trace checks every good file decodes to its .dump and
+# every bad file is rejected with its .err phrase.
+add_executable(make_golden golden/make_golden.c)
+target_include_directories(make_golden PRIVATE ${CMAKE_SOURCE_DIR}/formats)
+target_link_libraries(make_golden PRIVATE octrace_fmt octrace_warnings)
+set_target_properties(make_golden PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME golden_trace
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/golden/run_golden.sh
+          $<TARGET_FILE:traceinfo> ${CMAKE_CURRENT_SOURCE_DIR}/golden/trace)
+add_subdirectory(fuzz)

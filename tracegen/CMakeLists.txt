@@ -1,1 +1,1 @@
-# tracegen/: see README.md in this folder.
+# tracegen/: nothing is built here yet; see README.md in this folder.

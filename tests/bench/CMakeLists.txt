@@ -16,3 +16,8 @@ target_include_directories(bench_trace PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bench_trace PRIVATE octrace_fmt octrace_warnings PkgConfig::ZSTD m)
 
 add_test(NAME bench_trace_smoke COMMAND bench_trace --smoke)
+
+# The quick start's demo job until tracegen lands.
+add_executable(trace_demo trace_demo.c)
+target_link_libraries(trace_demo PRIVATE octrace_synth octrace_fmt octrace_warnings)
+add_test(NAME trace_demo_small COMMAND trace_demo -d 7 --res 96x64 -o ${CMAKE_CURRENT_BINARY_DIR}/demo_small.trace)

@@ -295,7 +295,6 @@ static void check_trace(const gen_trace *g, const char *path) {
   const fmt_trace_header *h;
   const fmt_unit_stats *tot;
   size_t nch, i, ray = 0;
-  char msg[160];
 
   memset(&err, 0, sizeof err);
   st = fmt_tr_open(path, &r, &err);
@@ -313,27 +312,33 @@ static void check_trace(const gen_trace *g, const char *path) {
     uint64_t hits = 0;
     st = fmt_tr_decode(r, i, d, &c, &err);
     if (st != FMT_OK) die_fmt(path, "cannot decode", &err);
-    if (c.unit != 0 || c.first_ray != ray || ray + c.ray_count > g->rays) {
-      snprintf(msg, sizeof msg, "chunk %zu: unit %u, first ray %llu, expected "
-               "unit 0, ray %zu", i, (unsigned)c.unit,
-               (unsigned long long)c.first_ray, ray);
-      die("%s: decoded trace differs: %s", path, msg);
-    }
+    if (c.unit != 0 || c.first_ray != ray || ray + c.ray_count > g->rays
+        || c.ray_start[0] != 0)
+      die("%s: decoded trace differs: chunk %zu: unit %u, first ray %llu, "
+          "%u rays; expected unit 0, first ray %zu of %zu", path, i,
+          (unsigned)c.unit, (unsigned long long)c.first_ray,
+          (unsigned)c.ray_count, ray, g->rays);
     for (j = 0; j < c.ray_count; j++, ray++) {
       size_t a = g->ray_start[ray], n = g->ray_start[ray + 1] - a;
       size_t ca = c.ray_start[j], cn = c.ray_start[j + 1] - ca;
-      if (cn != n || memcmp(c.codes + ca, g->codes + a, n * sizeof *g->codes)) {
-        snprintf(msg, sizeof msg, "ray %zu (chunk %zu): %zu codes decoded, %zu "
-                 "generated, or different codes", ray, i, cn, n);
-        die("%s: decoded trace differs: %s", path, msg);
+      if (cn != n)
+        die("%s: decoded trace differs: ray %zu (chunk %zu): %zu codes "
+            "decoded, %zu generated", path, ray, i, cn, n);
+      if (memcmp(c.codes + ca, g->codes + a, n * sizeof *g->codes)) {
+        size_t e = 0;
+        while (c.codes[ca + e] == g->codes[a + e]) e++;
+        die("%s: decoded trace differs: ray %zu (chunk %zu) read %zu: "
+            "decoded 0x%llx, generated 0x%llx", path, ray, i, e,
+            (unsigned long long)c.codes[ca + e],
+            (unsigned long long)g->codes[a + e]);
       }
       hits += g->hit[ray];
     }
-    if (c.hit_count != hits || c.access_count != c.ray_start[c.ray_count]) {
-      snprintf(msg, sizeof msg, "chunk %zu: hit count %u, expected %llu", i,
-               (unsigned)c.hit_count, (unsigned long long)hits);
-      die("%s: decoded trace differs: %s", path, msg);
-    }
+    if (c.hit_count != hits || c.access_count != c.ray_start[c.ray_count])
+      die("%s: decoded trace differs: chunk %zu: hit count %u, expected "
+          "%llu; access count %u, rays span %u", path, i,
+          (unsigned)c.hit_count, (unsigned long long)hits,
+          (unsigned)c.access_count, (unsigned)c.ray_start[c.ray_count]);
   }
   tot = fmt_tr_total_stats(r);
   if (ray != g->rays || tot->rays != g->rays || tot->hits != g->hits

@@ -1,0 +1,356 @@
+/*
+** vox_vdb.cpp: the OpenVDB adapter behind vox_vdb.h.
+**
+** The only file of the module that knows OpenVDB.  It maps the brick set
+** to and from a BoolGrid (one brick = one 8^3 leaf node, see vox_int.h) and
+** the scene fields to and from grid metadata, following scene_vdb.md.  All
+** policy (what is valid, hashing, atomic output) stays in C; exceptions
+** never cross the C boundary: each entry point catches everything and
+** returns VOX_E_VDB with the exception's message.
+**
+** Writing goes to a std::ostringstream through a small io::Archive
+** subclass, so that the file is written with grid offsets ("seekable", as
+** io::File writes it) but to memory; the C caller then replaces the random
+** UUID of the header and hands the bytes to fmt_afile.
+*/
+#include "vox_vdb.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <string>
+
+#include <openvdb/openvdb.h>
+#include <openvdb/io/Archive.h>
+
+#include "fmt.h"
+#include "vox_int.h"
+
+namespace {
+
+/* Compression of the written file.  Default zlib plus active-mask
+** compression: both deterministic (Blosc is too, but adds a dependency on
+** its thread setting); ACTIVE_MASK drops the inactive values, which carry
+** no information in a BoolGrid.  COMPRESS_NONE makes files about 3 times
+** larger and a little faster to read. */
+const uint32_t VDB_COMPRESSION = openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK;
+
+/* Relative tolerance when checking a read transform against root_size and
+** root_origin.  Default 1e-9: far above the rounding of the transform's
+** own arithmetic, far below anything a real disagreement would show. */
+const double XFORM_TOL = 1e-9;
+
+const char *const GRID_NAME = "voxels";
+const int32_t SCENE_VERSION = 1;
+
+/* io::Archive writes seekable streams only for files; this exposes the
+** protected stream writer. */
+class MemArchive : public openvdb::io::Archive {
+public:
+  void writeTo(std::ostream &os, const openvdb::GridCPtrVec &grids) const {
+    Archive::write(os, grids, /*seekable=*/true, openvdb::MetaMap());
+  }
+};
+
+void init_once() {
+  static bool done = [] {
+    openvdb::initialize();
+    return true;
+  }();
+  (void)done;
+}
+
+vox_status fail_exc(vox_error *err, const char *where, const char *msg) {
+  return vox_fail(err, VOX_E_VDB, "%s: %s", where, msg);
+}
+
+std::string hex64(uint64_t h) {
+  static const char *d = "0123456789abcdef";
+  std::string s(16, '0');
+  for (int i = 15; i >= 0; i--, h >>= 4) s[(size_t)i] = d[h & 15];
+  return s;
+}
+
+int parse_hex64(const std::string &s, uint64_t *out) {
+  if (s.size() != 16) return 0;
+  uint64_t v = 0;
+  for (char c : s) {
+    int x = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (x < 0) return 0;
+    v = v << 4 | (uint64_t)x;
+  }
+  *out = v;
+  return 1;
+}
+
+/* Typed metadata lookup: 1 when present with type M. */
+template <class M, class T>
+int get_meta(const openvdb::GridBase &g, const char *key, T *out) {
+  typename M::ConstPtr m = g.getMetadata<M>(key);
+  if (!m) return 0;
+  *out = m->value();
+  return 1;
+}
+
+openvdb::Vec3d v3(const double *p) { return openvdb::Vec3d(p[0], p[1], p[2]); }
+
+/*
+** Encode:
+**   1. one leaf per brick, bits permuted from Morton order to OpenVDB's
+**      x-major leaf offset (x << 6 | y << 3 | z), leaves added in key order;
+**   2. the transform (uniform scale h = size / N, translation to the centre
+**      of voxel 0) and the metadata of scene_vdb.md section 6;
+**   3. serialize to memory.
+*/
+vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
+                  vox_error *err) {
+  const unsigned D = s->depth, lb = vox_brick_levels(D);
+  auto grid = openvdb::BoolGrid::create(false);
+  grid->setName(GRID_NAME);
+  grid->setCreator(std::string("octrace voxelize ") + OCTRACE_VERSION);
+  auto &tree = grid->tree();
+  vox_tables_init();
+
+  /* 1. */
+  for (size_t i = 0; i < s->set.n; i++) {
+    const vox_brick &b = s->set.b[i];
+    uint32_t bx, by, bz;
+    fmt_morton_decode(b.key, &bx, &by, &bz);
+    openvdb::Coord origin((int32_t)(bx << lb), (int32_t)(by << lb), (int32_t)(bz << lb));
+    auto *leaf = new openvdb::BoolTree::LeafNodeType(origin, false, false);
+    for (unsigned w = 0; w < 8; w++)
+      for (uint64_t m = b.m[w]; m; m &= m - 1) {
+        unsigned pos = vox_unlocal[w << 6 | (unsigned)__builtin_ctzll(m)];
+        leaf->setValueOn((pos & 7) << 6 | (pos >> 3 & 7) << 3 | pos >> 6, true);
+      }
+    tree.addLeaf(leaf);
+  }
+
+  /* 2. */
+  double n = std::ldexp(1.0, (int)D), h = s->size / n;
+  auto xf = openvdb::math::Transform::createLinearTransform(h);
+  xf->postTranslate(openvdb::Vec3d(s->origin[0] + 0.5 * h, s->origin[1] + 0.5 * h,
+                                   s->origin[2] + 0.5 * h));
+  grid->setTransform(xf);
+  grid->insertMeta("octrace_scene_version", openvdb::Int32Metadata(SCENE_VERSION));
+  grid->insertMeta("octrace_version", openvdb::StringMetadata(OCTRACE_VERSION));
+  grid->insertMeta("depth", openvdb::Int32Metadata((int32_t)D));
+  grid->insertMeta("voxel_count", openvdb::Int64Metadata((int64_t)s->count));
+  grid->insertMeta("voxel_hash", openvdb::StringMetadata(hex64(s->hash)));
+  grid->insertMeta("root_origin", openvdb::Vec3DMetadata(v3(s->origin)));
+  grid->insertMeta("root_size", openvdb::DoubleMetadata(s->size));
+  grid->insertMeta("solid", openvdb::BoolMetadata(s->solid != 0));
+  grid->insertMeta("triangles", openvdb::Int64Metadata((int64_t)s->triangles));
+  grid->insertMeta("mesh_bbox_min", openvdb::Vec3DMetadata(v3(s->mesh_lo)));
+  grid->insertMeta("mesh_bbox_max", openvdb::Vec3DMetadata(v3(s->mesh_hi)));
+  grid->insertMeta("source", openvdb::StringMetadata(s->source));
+  grid->insertMeta("source_file", openvdb::StringMetadata(s->source_file));
+
+  /* 3. */
+  std::ostringstream os(std::ios_base::out | std::ios_base::binary);
+  MemArchive a;
+  a.setCompression(VDB_COMPRESSION);
+  a.setGridStatsMetadataEnabled(true);
+  openvdb::GridCPtrVec grids;
+  grids.push_back(grid);
+  a.writeTo(os, grids);
+  if (!os) return vox_fail(err, VOX_E_VDB, "serializing the grid");
+  const std::string bytes = os.str();
+  *buf = (unsigned char *)std::malloc(bytes.size() ? bytes.size() : 1);
+  if (!*buf) return vox_fail(err, VOX_E_NOMEM, "file buffer");
+  std::memcpy(*buf, bytes.data(), bytes.size());
+  *len = bytes.size();
+  return VOX_OK;
+}
+
+/*
+** Decode:
+**   1. open the file, find grid "voxels", require a BoolGrid;
+**   2. read and type-check the metadata; depth in 1..21;
+**   3. collect the active voxels (leaf by leaf, plus any active tiles),
+**      each checked to lie in [0, 2^D)^3, into a brick table, then sort;
+**   4. check the transform against root_origin and root_size.
+*/
+vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *hash,
+                  vox_error *err) {
+  /* 1. */
+  openvdb::io::File file(path);
+  file.open(false);
+  if (!file.hasGrid(GRID_NAME)) {
+    file.close();
+    return vox_fail(err, VOX_E_FORMAT, "no grid named '%s'", GRID_NAME);
+  }
+  openvdb::GridBase::Ptr base = file.readGrid(GRID_NAME);
+  file.close();
+  openvdb::BoolGrid::Ptr grid = openvdb::gridPtrCast<openvdb::BoolGrid>(base);
+  if (!grid)
+    return vox_fail(err, VOX_E_FORMAT, "grid '%s' has type %s, not BoolGrid", GRID_NAME,
+                    base->type().c_str());
+
+  /* 2. */
+  int32_t ver = 0, depth = 0;
+  int64_t cnt = 0, tris = 0;
+  std::string hs, src, srcf;
+  openvdb::Vec3d org, lo(0.0), hi(0.0);
+  double size = 0;
+  bool solid = false;
+  if (!get_meta<openvdb::Int32Metadata>(*grid, "octrace_scene_version", &ver))
+    return vox_fail(err, VOX_E_FORMAT, "metadata 'octrace_scene_version' missing or not int32");
+  if (ver != SCENE_VERSION)
+    return vox_fail(err, VOX_E_FORMAT, "scene version %d (this build reads %d)", (int)ver,
+                    (int)SCENE_VERSION);
+  if (!get_meta<openvdb::Int32Metadata>(*grid, "depth", &depth))
+    return vox_fail(err, VOX_E_FORMAT, "metadata 'depth' missing or not int32");
+  if (depth < 1 || depth > VOX_MAX_DEPTH)
+    return vox_fail(err, VOX_E_FORMAT, "depth %d outside 1..%d", (int)depth, VOX_MAX_DEPTH);
+  if (!get_meta<openvdb::Int64Metadata>(*grid, "voxel_count", &cnt) || cnt < 0)
+    return vox_fail(err, VOX_E_FORMAT, "metadata 'voxel_count' missing or not int64 >= 0");
+  if (!get_meta<openvdb::StringMetadata>(*grid, "voxel_hash", &hs) || !parse_hex64(hs, hash))
+    return vox_fail(err, VOX_E_FORMAT,
+                    "metadata 'voxel_hash' missing or not 16 lowercase hex digits");
+  if (!get_meta<openvdb::Vec3DMetadata>(*grid, "root_origin", &org) ||
+      !std::isfinite(org[0]) || !std::isfinite(org[1]) || !std::isfinite(org[2]))
+    return vox_fail(err, VOX_E_FORMAT, "metadata 'root_origin' missing or not a finite vec3d");
+  if (!get_meta<openvdb::DoubleMetadata>(*grid, "root_size", &size) ||
+      !std::isfinite(size) || !(size > 0))
+    return vox_fail(err, VOX_E_FORMAT, "metadata 'root_size' missing or not a double > 0");
+  get_meta<openvdb::BoolMetadata>(*grid, "solid", &solid);
+  get_meta<openvdb::Int64Metadata>(*grid, "triangles", &tris);
+  get_meta<openvdb::Vec3DMetadata>(*grid, "mesh_bbox_min", &lo);
+  get_meta<openvdb::Vec3DMetadata>(*grid, "mesh_bbox_max", &hi);
+  get_meta<openvdb::StringMetadata>(*grid, "source", &src);
+  get_meta<openvdb::StringMetadata>(*grid, "source_file", &srcf);
+  *count = (uint64_t)cnt;
+
+  /* 3. */
+  const unsigned D = (unsigned)depth, lb = vox_brick_levels(D);
+  const int64_t N = (int64_t)1 << D;
+  vox_btab tab;
+  if (vox_btab_init(&tab, D)) return vox_fail(err, VOX_E_NOMEM, "brick table");
+  struct Guard {
+    vox_btab *t;
+    ~Guard() { vox_btab_free(t); }
+  } guard{&tab};
+  const auto &tree = grid->tree();
+  for (auto it = tree.cbeginLeaf(); it; ++it) {
+    const openvdb::Coord o = it->origin();
+    const auto &mask = it->getValueMask();
+    if (mask.isOff()) continue;
+    if (o.x() < 0 || o.y() < 0 || o.z() < 0 || o.x() >= N || o.y() >= N || o.z() >= N)
+      return vox_fail(err, VOX_E_FORMAT, "active voxel near (%d, %d, %d) outside [0, %lld)^3",
+                      o.x(), o.y(), o.z(), (long long)N);
+    vox_brick *b = NULL;
+    if (lb == 3) {
+      b = vox_btab_get(&tab, fmt_morton_encode((uint32_t)o.x() >> 3, (uint32_t)o.y() >> 3,
+                                               (uint32_t)o.z() >> 3, D - 3));
+      if (!b) return vox_fail(err, VOX_E_NOMEM, "brick table");
+    }
+    for (auto v = mask.beginOn(); v; ++v) {
+      unsigned off = v.pos();
+      unsigned x = off >> 6, y = off >> 3 & 7, z = off & 7;
+      if (lb == 3) {
+        unsigned bit = vox_local[x | y << 3 | z << 6];
+        b->m[bit >> 6] |= 1ull << (bit & 63);
+      } else {
+        if (x >= N || y >= N || z >= N)
+          return vox_fail(err, VOX_E_FORMAT, "active voxel (%u, %u, %u) outside [0, %lld)^3",
+                          x, y, z, (long long)N);
+        if (vox_btab_set(&tab, x, y, z)) return vox_fail(err, VOX_E_NOMEM, "brick table");
+      }
+    }
+  }
+  if (tree.activeTileCount() > 0) {
+    auto it = tree.cbeginValueOn();
+    it.setMaxDepth(it.getLeafDepth() - 1);
+    for (; it; ++it) {
+      if (!it.isTileValue()) continue;
+      openvdb::CoordBBox bb;
+      it.getBoundingBox(bb);
+      const openvdb::Coord a = bb.min(), z = bb.max();
+      if (a.x() < 0 || a.y() < 0 || a.z() < 0 || z.x() >= N || z.y() >= N || z.z() >= N)
+        return vox_fail(err, VOX_E_FORMAT, "active tile at (%d, %d, %d) outside [0, %lld)^3",
+                        a.x(), a.y(), a.z(), (long long)N);
+      for (int32_t i = a.x(); i <= z.x(); i++)
+        for (int32_t j = a.y(); j <= z.y(); j++)
+          for (int32_t k = a.z(); k <= z.z(); k++)
+            if (vox_btab_set(&tab, (uint32_t)i, (uint32_t)j, (uint32_t)k))
+              return vox_fail(err, VOX_E_NOMEM, "brick table");
+    }
+  }
+  vox_btab *tp = &tab;
+  if (vox_bset_from_tabs(&tp, 1, D, &s->set)) return vox_fail(err, VOX_E_NOMEM, "voxel set");
+
+  /* 4. */
+  const openvdb::math::Transform &xf = grid->transform();
+  const double h = size / (double)N;
+  const openvdb::Vec3d vs = xf.voxelSize();
+  const openvdb::Vec3d w0 = xf.indexToWorld(openvdb::Vec3d(-0.5, -0.5, -0.5));
+  bool ok = xf.isLinear();
+  for (int d = 0; d < 3 && ok; d++)
+    ok = std::fabs(vs[d] - h) <= XFORM_TOL * h &&
+         std::fabs(w0[d] - org[d]) <= XFORM_TOL * size;
+  if (!ok) {
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_FORMAT,
+                    "transform disagrees with root_origin and root_size");
+  }
+
+  s->depth = D;
+  s->set.depth = D;
+  s->solid = solid ? 1 : 0;
+  s->size = size;
+  s->triangles = tris > 0 ? (uint64_t)tris : 0;
+  for (int d = 0; d < 3; d++) {
+    s->origin[d] = org[d];
+    s->mesh_lo[d] = lo[d];
+    s->mesh_hi[d] = hi[d];
+  }
+  char *a = vox_strdup(src.c_str()), *b = vox_strdup(srcf.c_str());
+  if (!a || !b) {
+    std::free(a);
+    std::free(b);
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_NOMEM, "source strings");
+  }
+  std::free(s->source);
+  std::free(s->source_file);
+  s->source = a;
+  s->source_file = b;
+  return VOX_OK;
+}
+
+} // namespace
+
+extern "C" vox_status vox_vdb_encode(const vox_scene *s, unsigned char **buf,
+                                     size_t *len, vox_error *err) {
+  *buf = NULL;
+  *len = 0;
+  try {
+    init_once();
+    return encode(s, buf, len, err);
+  } catch (const std::bad_alloc &) {
+    return vox_fail(err, VOX_E_NOMEM, "writing the grid");
+  } catch (const std::exception &e) {
+    return fail_exc(err, "writing the grid", e.what());
+  } catch (...) {
+    return fail_exc(err, "writing the grid", "unknown exception");
+  }
+}
+
+extern "C" vox_status vox_vdb_decode(const char *path, vox_scene *s, uint64_t *count,
+                                     uint64_t *hash, vox_error *err) {
+  try {
+    init_once();
+    return decode(path, s, count, hash, err);
+  } catch (const std::bad_alloc &) {
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_NOMEM, "reading the grid");
+  } catch (const std::exception &e) {
+    vox_bset_clear(&s->set);
+    return fail_exc(err, "reading", e.what());
+  } catch (...) {
+    vox_bset_clear(&s->set);
+    return fail_exc(err, "reading", "unknown exception");
+  }
+}

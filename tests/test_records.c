@@ -1,0 +1,120 @@
+/*
+** test_records.c: the record layer against its spec (trace_records.md).
+**
+**   1. The spec's worked example encodes to exactly its bytes and decodes
+**      back.
+**   2. Every validity rule of the spec rejects a hand-made stream that
+**      breaks it, and nothing else does: each bad stream is a one-byte
+**      change of a good one.
+**   3. Varint edge cases: 10-byte maximum, overlong and overflowing forms.
+*/
+#include <string.h>
+
+#include "fmt_le.h"
+#include "fmt_records.h"
+#include "t.h"
+
+static fmt_status dec(const uint8_t *s, size_t n, unsigned D, int P, uint32_t R, uint32_t A,
+                      uint64_t *codes, const char **what) {
+  uint32_t rs[64];
+  return fmt_rec_decode(s, n, D, P, R, A, codes, rs, what);
+}
+
+static void test_example(void) {
+  fmt_renc e;
+  memset(&e, 0, sizeof e);
+  e.prefix = 1;
+  const uint64_t r1[] = {1, 8, 64}, r2[] = {1, 8, 71, 15};
+  T_EQ_INT(fmt_renc_ray(&e, r1, 3, 0), FMT_OK);
+  T_EQ_INT(fmt_renc_ray(&e, r2, 4, 2), FMT_OK);
+  const uint8_t *s;
+  size_t n;
+  T_EQ_INT(fmt_renc_stream(&e, &s, &n), FMT_OK);
+  const uint8_t want[] = {0x02, 0x00, 0x02, 0xF2, 0xF0, 0x00, 0x00, 0xF2, 0x07, 0x17};
+  T_EQ_U64(n, sizeof want);
+  T_CHECK(n == sizeof want && !memcmp(s, want, n));
+  uint64_t codes[16];
+  uint32_t rs[4];
+  const char *what = NULL;
+  T_EQ_INT(fmt_rec_decode(want, sizeof want, 3, 1, 2, 7, codes, rs, &what), FMT_OK);
+  const uint64_t all[] = {1, 8, 64, 1, 8, 71, 15};
+  T_CHECK(!memcmp(codes, all, sizeof all));
+  T_EQ_U64(rs[0], 0);
+  T_EQ_U64(rs[1], 3);
+  T_EQ_U64(rs[2], 7);
+  fmt_renc_free(&e);
+}
+
+static void test_rules(void) {
+  uint64_t c[64];
+  const char *what;
+  /* A good plain stream: D=4, rays [1,8,64] and [1,15]. */
+  const uint8_t good[] = {0xF2, 0xF0, 0x00, 0x00, 0xF2, 0xF0, 0x07};
+  T_EQ_INT(dec(good, sizeof good, 4, 0, 2, 5, c, &what), FMT_OK);
+  uint8_t b[sizeof good];
+#define BAD(i, v, D, R, A, st) do { memcpy(b, good, sizeof b); b[i] = (v); \
+    T_EQ_INT(dec(b, sizeof b, D, 0, R, A, c, &what), st); } while (0)
+  BAD(2, 0xA8, 4, 2, 5, FMT_E_SYMBOL);  /* 1: reserved symbol (first reserved value) */
+  BAD(2, 0xEF, 4, 2, 5, FMT_E_SYMBOL);  /* 1: last of the low reserved range */
+  BAD(6, 0xF3, 4, 2, 5, FMT_E_SYMBOL);  /* 1: first of the high reserved range */
+  BAD(6, 0x08, 4, 2, 5, FMT_E_SYMBOL);  /* 2: STEP 1,0 from the root: k > depth */
+  BAD(1, 0x00, 4, 2, 5, FMT_E_SYMBOL);  /* 2: STEP with no prev */
+  T_EQ_INT(dec(good, sizeof good, 2, 0, 2, 5, c, &what), FMT_E_SYMBOL); /* 3: 64 has depth 2 = D */
+  T_EQ_INT(dec(good, sizeof good, 3, 0, 2, 5, c, &what), FMT_OK);
+  BAD(0, 0xF0, 4, 2, 5, FMT_E_SYMBOL);  /* 6: ROOT before RAY */
+  T_EQ_INT(dec(good, sizeof good, 4, 0, 3, 5, c, &what), FMT_E_CORRUPT); /* 7: too few rays */
+  T_EQ_INT(dec(good, sizeof good, 4, 0, 1, 5, c, &what), FMT_E_CORRUPT); /* 7: too many rays */
+  T_EQ_INT(dec(good, sizeof good, 4, 0, 2, 6, c, &what), FMT_E_CORRUPT); /* 7: too few codes */
+  T_EQ_INT(dec(good, sizeof good, 4, 0, 2, 4, c, &what), FMT_E_CORRUPT); /* 7: too many codes */
+  /* D = 1: only the root exists, and no STEP is ever valid. */
+  const uint8_t root_only[] = {0xF2, 0xF0, 0xF2, 0xF0, 0x00};
+  T_EQ_INT(dec(root_only, 2, 1, 0, 1, 1, c, &what), FMT_OK);
+  T_EQ_INT(dec(root_only, 5, 1, 0, 2, 3, c, &what), FMT_E_SYMBOL);
+  /* 3: JUMP to 0, to an invalid code, to depth D. */
+  const uint8_t j0[] = {0xF2, 0xF1, 0x00}, j2[] = {0xF2, 0xF1, 0x02}, j64[] = {0xF2, 0xF1, 0x40};
+  T_EQ_INT(dec(j0, 3, 4, 0, 1, 1, c, &what), FMT_E_SYMBOL);
+  T_EQ_INT(dec(j2, 3, 4, 0, 1, 1, c, &what), FMT_E_SYMBOL);
+  T_EQ_INT(dec(j64, 3, 3, 0, 1, 1, c, &what), FMT_OK);
+  T_EQ_INT(dec(j64, 3, 2, 0, 1, 1, c, &what), FMT_E_SYMBOL);
+  /* 5: copying more than the previous ray holds; P=1 stream:
+  ** counts {0, 4} but the first ray has 3 codes. */
+  const uint8_t cp[] = {0x02, 0x00, 0x04, 0xF2, 0xF0, 0x00, 0x00, 0xF2};
+  T_EQ_INT(dec(cp, sizeof cp, 4, 1, 2, 7, c, &what), FMT_E_SYMBOL);
+  const uint8_t cp3[] = {0x02, 0x00, 0x03, 0xF2, 0xF0, 0x00, 0x00, 0xF2};
+  T_EQ_INT(dec(cp3, sizeof cp3, 4, 1, 2, 6, c, &what), FMT_OK);
+  T_EQ_U64(c[5], 64);
+  /* 7: unused counts; 4: count_len past the end. */
+  const uint8_t extra[] = {0x02, 0x00, 0x00, 0xF2, 0xF0};
+  T_EQ_INT(dec(extra, sizeof extra, 4, 1, 1, 1, c, &what), FMT_E_CORRUPT);
+  const uint8_t longlen[] = {0x09, 0x00, 0xF2, 0xF0};
+  T_EQ_INT(dec(longlen, sizeof longlen, 4, 1, 1, 1, c, &what), FMT_E_SYMBOL);
+  /* Empty rays only. */
+  const uint8_t empties[] = {0x03, 0x00, 0x00, 0x00, 0xF2, 0xF2, 0xF2};
+  T_EQ_INT(dec(empties, sizeof empties, 9, 1, 3, 0, c, &what), FMT_OK);
+}
+
+static void test_varint(void) {
+  uint8_t b[16];
+  uint64_t v;
+  const uint64_t vals[] = {0, 1, 127, 128, 16383, 16384, 1ull << 35, ~0ull >> 1, ~0ull};
+  for (size_t i = 0; i < sizeof vals / sizeof *vals; i++) {
+    size_t n = fmt_put_varint(b, vals[i]);
+    T_EQ_U64(fmt_get_varint(b, b + n, &v), n);
+    T_EQ_U64(v, vals[i]);
+    T_EQ_U64(fmt_get_varint(b, b + n - 1, &v), 0); /* truncated */
+  }
+  T_EQ_U64(fmt_put_varint(b, ~0ull), 10);
+  const uint8_t over[] = {0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x02};
+  T_EQ_U64(fmt_get_varint(over, over + 10, &v), 0);         /* overflows 64 bits */
+  const uint8_t eleven[] = {0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x01};
+  T_EQ_U64(fmt_get_varint(eleven, eleven + 11, &v), 0);    /* 11 bytes */
+  const uint8_t overlong[] = {0x81, 0x00};
+  T_EQ_U64(fmt_get_varint(overlong, overlong + 2, &v), 0); /* overlong */
+}
+
+int main(void) {
+  test_example();
+  test_rules();
+  test_varint();
+  return t_done();
+}
