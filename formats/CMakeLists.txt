@@ -15,5 +15,13 @@ target_link_libraries(octrace_fmt
   PUBLIC octrace_options Threads::Threads
   PRIVATE octrace_warnings PkgConfig::ZSTD PkgConfig::XXHASH)
 
+# The record-layer decoder is the hot loop of every trace consumer; -O3
+# (unrolling, better scheduling) measured 2-4% faster decode than -O2 on the
+# benchmark traces.  Not applied in Debug builds.
+if(NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set_source_files_properties(records.c PROPERTIES COMPILE_OPTIONS -O3)
+endif()
+
 add_executable(traceinfo traceinfo.c)
 target_link_libraries(traceinfo PRIVATE octrace_fmt octrace_warnings)
+add_subdirectory(voxel)

@@ -44,8 +44,12 @@ void fmt_renc_free(fmt_renc *e);
 ** is the chunk's first ray).  Codes must be valid. */
 fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy);
 
-/* Decode a whole stream.  codes has room for A codes, ray_start for R + 1
-** offsets.  On error returns FMT_E_SYMBOL or FMT_E_CORRUPT and points
+/* Codes past A that fmt_rec_decode may scribble on: the codes buffer must
+** have room for A + FMT_REC_SLACK. */
+#define FMT_REC_SLACK 4u
+
+/* Decode a whole stream.  codes has room for A + FMT_REC_SLACK codes,
+** ray_start for R + 1 offsets.  On error returns FMT_E_SYMBOL or FMT_E_CORRUPT and points
 ** *what at a static phrase naming the broken rule. */
 fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
                           uint32_t R, uint32_t A, uint64_t *codes,

@@ -125,11 +125,11 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
 
 /* Decode a stream (trace_records.md).
 **   0. In prefix mode, split off the copy-count section.
-**   1. STEP, the common case, is decoded inline: with pd = depth(prev) - k,
-**      the new code has depth pd + 1, and rules 2 and 3 together say
-**      0 <= pd < D - 1, one unsigned compare.  depth(prev) is kept as -1
-**      while there is no prev, which makes pd negative, so rule 2's
-**      "prev = 0" case fails the same compare.
+**   1. STEP, the common case, is decoded inline: the parent of the new
+**      code is t = prev >> 3k, and rules 2 and 3 together say
+**      1 <= t < 2^(3(D-1)) (t = 0 when prev is 0 or k > depth(prev); the
+**      bound keeps the child's depth below D), one unsigned compare.  Runs
+**      of STEPs skip the bounds check on codes, see below.
 **   2. ROOT and JUMP check rule 6 (a ray must be open) and rule 3.
 **   3. RAY records the offset, and in prefix mode copies the first n codes
 **      of the previous ray (rule 5).
@@ -140,9 +140,10 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
   const uint8_t *p = s, *end = s + len;
   const uint8_t *q = NULL, *qend = NULL; /* prefix mode: the count section */
   uint64_t *out = codes, *const oend = codes + A;
-  uint64_t prev = 0;
-  int d = -1;                       /* depth of prev, -1 when none */
-  const unsigned dm1 = D - 1;       /* pd must be below this */
+  uint64_t prev = 0;                /* last code, 0 when none */
+  /* A STEP's parent t = prev >> 3k must be a node, 1 <= t, whose child
+  ** has depth < D, t < 2^(3(D-1)): one unsigned compare of t - 1. */
+  const uint64_t tlim = (1ull << (3 * (D - 1))) - 1;
   uint32_t rays = 0;
   uint64_t *cur = codes;            /* start of the open ray */
   size_t last_len = 0;              /* length of the ray before it */
@@ -159,27 +160,30 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
     p = qend;
   }
   while (p < end) {
-    unsigned sym = *p++;
-    /* 1. */
-    if (LIKELY(sym < FMT_SYM_STEP_END)) {
-      unsigned k = sym >> 3;
-      unsigned pd = (unsigned)(d - (int)k);
-      if (UNLIKELY(pd >= dm1)) {
-        *what = d < 0 ? "STEP with no previous node" : "STEP leaves the octree";
+    /* 1. A run of STEPs.  Each takes one byte and gives one code, so the
+    ** next min(end - p, oend - out) bytes cannot overflow codes. */
+    size_t room = (size_t)(oend - out), left = (size_t)(end - p);
+    const uint8_t *lim = p + (room < left ? room : left);
+    while (p < lim) {
+      unsigned sym = *p;
+      if (UNLIKELY(sym >= FMT_SYM_STEP_END)) break;
+      p++;
+      uint64_t t = prev >> (3 * (sym >> 3));
+      if (UNLIKELY(t - 1 >= tlim)) {
+        *what = t == 0 && prev == 0 ? "STEP with no previous node" : "STEP leaves the octree";
         return FMT_E_SYMBOL;
       }
-      if (UNLIKELY(out == oend)) goto too_many;
-      prev = ((prev >> (3 * k)) << 3) | (sym & 7u);
-      d = (int)pd + 1;
+      prev = t << 3 | (sym & 7u);
       *out++ = prev;
-      continue;
     }
+    if (p == end) break;
+    unsigned sym = *p++;
+    if (UNLIKELY(sym < FMT_SYM_STEP_END)) goto too_many; /* the run stopped at oend */
     switch (sym) {
       case FMT_SYM_ROOT: /* 2. */
         if (UNLIKELY(!rays)) goto no_ray;
         if (UNLIKELY(out == oend)) goto too_many;
         prev = 1;
-        d = 0;
         *out++ = 1;
         break;
       case FMT_SYM_JUMP: {
@@ -194,7 +198,6 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
         }
         if (UNLIKELY(out == oend)) goto too_many;
         prev = c;
-        d = (int)fmt_morton_depth(c);
         *out++ = c;
         break;
       }
@@ -215,7 +218,6 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
             memcpy(out, last, (size_t)n * sizeof *out);
             out += n;
             prev = out[-1];
-            d = (int)fmt_morton_depth(prev);
           }
         }
         break;

@@ -527,7 +527,7 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
   }
 
   /* 4. */
-  if (!reserve((void **)&d->codes, &d->codes_cap, c->access_count ? c->access_count : 1, sizeof *d->codes) ||
+  if (!reserve((void **)&d->codes, &d->codes_cap, (size_t)c->access_count + FMT_REC_SLACK, sizeof *d->codes) ||
       !reserve((void **)&d->ray_start, &d->rays_cap, (size_t)c->ray_count + 1, sizeof *d->ray_start))
     return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
   const char *what = NULL;

@@ -33,7 +33,7 @@ static void test_example(void) {
   const uint8_t want[] = {0x02, 0x00, 0x02, 0xF2, 0xF0, 0x00, 0x00, 0xF2, 0x07, 0x17};
   T_EQ_U64(n, sizeof want);
   T_CHECK(n == sizeof want && !memcmp(s, want, n));
-  uint64_t codes[16];
+  uint64_t codes[16 + FMT_REC_SLACK];
   uint32_t rs[4];
   const char *what = NULL;
   T_EQ_INT(fmt_rec_decode(want, sizeof want, 3, 1, 2, 7, codes, rs, &what), FMT_OK);

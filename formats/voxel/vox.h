@@ -69,8 +69,8 @@ typedef struct vox_error {
   char what[256];      /* which check or object, e.g. "metadata 'depth'" */
 } vox_error;
 
-/* Format e as one line: "<problem>[: <what>]", where <problem> is
-** strerror(errno) for VOX_E_IO and vox_strerror() otherwise.  Returns buf. */
+/* Format e as one line: "<vox_strerror>[: <what>]", or for VOX_E_IO
+** "[<what>: ]<strerror(errno)>".  Returns buf. */
 char *vox_error_format(const vox_error *e, char *buf, size_t n);
 
 /* ------------------------------------------------------------------------ */

@@ -249,8 +249,8 @@ vox_status vox_mesh_from_arrays(const double *xyz, size_t nverts,
     if (tris[i] >= nverts)
       return vox_fail(err, VOX_E_ARG, "triangle %zu: vertex index %u >= %zu",
                       i / 3, (unsigned)tris[i], nverts);
-  double *x = malloc((3 * nverts ? 3 * nverts : 1) * sizeof *x);
-  uint32_t *t = malloc((3 * ntris ? 3 * ntris : 1) * sizeof *t);
+  double *x = malloc((nverts ? 3 * nverts : 1) * sizeof *x);
+  uint32_t *t = malloc((ntris ? 3 * ntris : 1) * sizeof *t);
   vox_mesh *m = x && t ? mesh_new(x, nverts, t, ntris) : NULL;
   if (!m) {
     free(x);

@@ -20,6 +20,7 @@
 ** then recomputes the voxel count and hash and compares them with the
 ** stored ones.
 */
+#include <assert.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>

@@ -21,15 +21,16 @@
 **      a, b, c (for collinear points these are the extremes along the
 **      line) and each voxel of the bbox is tested with the exact
 **      segment/box predicate.
-**   3. Pruning.  For a proper triangle, n = (b-a) x (c-a) is computed in
-**      double and each voxel of the bbox is first given a plane test: the
-**      box [q-1/2, q+1/2] misses the plane when |n.(q-a)| > |n|_1 / 2.  The
-**      test only rejects when the computed gap exceeds PLANE_SLACK times
-**      E^2 * M (E: largest edge component, M: bbox extent + 2), a bound far
-**      above the rounding error of the double evaluation (about
-**      60 * 2^-53 * E^2 * M), so it never rejects a voxel the exact test
-**      would accept.
-**   4. Exact test.  Survivors go to vox_exact_tri_box.
+**   3. Filter.  For a proper triangle, a double-precision separating axis
+**      test with rigorous error margins (tri_filter, below) classifies each
+**      voxel as certainly missed, certainly hit, or unsure.  The voxels
+**      visited are those of the bbox whose centre lies within the plane
+**      slab |n.(q-a)| <= |n|_1/2 (+ margin), solved per column along the
+**      axis where n is largest, so flat triangles do not pay for their
+**      whole bbox.
+**   4. Exact test.  Unsure voxels go to vox_exact_tri_box.  So every
+**      decision is exact: the filter only answers where its margin proves
+**      the exact answer.
 **
 ** Triangles are dealt to threads in blocks through an atomic counter; each
 ** thread fills its own brick table; vox_bset_from_tabs merges them by OR.
@@ -48,10 +49,12 @@
 ** counter is not contended. */
 #define SURF_BLOCK 256
 
-/* Safety factor of the plane pre-test (step 3), as a fraction of E^2 * M.
-** Default 2^-40, about 128 times the worst rounding error.  Larger values
-** only send more voxels to the exact test; smaller ones are unsafe. */
-#define PLANE_SLACK 0x1p-40
+/* Error margin of the floating-point filter (step 3), as a fraction of
+** the scale of the tested quantity (E^2 W on the normal axis, E W on the
+** edge axes, see tri_filter).  Default 2^-40, 64 times the worst rounding
+** error.  Larger values only send more voxels to the exact test; smaller
+** ones are unsafe. */
+#define FILTER_SLACK 0x1p-40
 
 typedef struct surf_job {
   const double *uvw;           /* index-space vertices */
@@ -84,6 +87,104 @@ static inline int lex_less(const double *p, const double *q) {
   if (p[0] != q[0]) return p[0] < q[0];
   if (p[1] != q[1]) return p[1] < q[1];
   return p[2] < q[2];
+}
+
+/*
+** The floating-point filter of step 3: the separating axis test of a
+** triangle against a box (Akenine-Moeller), evaluated in double with error
+** margins.  The axes are the triangle normal n and, for each coordinate
+** axis e_p and edge E, e_p x E; the three box axes need no test because the
+** integer bbox of step 1 already overlaps exactly.  An axis whose computed
+** vector is exactly zero (an edge parallel to e_p: fl(q - p) == 0 only when
+** q == p, so edges are taken straight from the input vertices) is vacuous
+** in exact arithmetic too, and is skipped.
+**
+** All quantities are computed relative to vertex a, so every coordinate is
+** bounded by W = E + M + 2 (E: largest edge component, M: bbox extent).
+** The computed projections are within about 2^-46 E^2 W (normal) and
+** 2^-46 E W (edges) of the exact ones; FILTER_SLACK is 64 times that.  On
+** each axis the filter then says "separated" (gap > slack: the exact test
+** must say no), "overlapping" (gap < -slack) or "unsure".  The voxel is
+** rejected if some axis is separated, accepted without the exact test if
+** every axis overlaps (SAT: no separating axis means intersection), and
+** sent to the exact test otherwise.
+*/
+typedef struct tri_filter {
+  double n[3];                 /* normal (b - a) x (c - a), computed */
+  double rn;                   /* box radius along n */
+  double limit;                /* plane-range bound rn + slack (loop bounds) */
+  double sn;                   /* slack on the normal axis */
+  int ne;                      /* non-vacuous edge axes */
+  double al[9], be[9];         /* axis coefficients on the (s, t) coordinates */
+  int s[9], t[9];              /* which coordinates */
+  double clo[9], chi[9];       /* triangle projection interval (q' = 0) */
+  double r[9];                 /* box radius along the axis */
+  double se;                   /* slack on the edge axes */
+} tri_filter;
+
+static void filter_init(tri_filter *f, const double *a, const double *b,
+                        const double *c, const double *lo, const double *hi) {
+  /* Edges straight from the input (E_k = P_{k+1} - P_k), so that a
+  ** component is computed as 0 exactly when it is 0: vacuous axes are
+  ** detected exactly. */
+  const double *P[3] = {a, b, c};
+  double V[3][3], E[3][3];
+  for (int k = 0; k < 3; k++)
+    for (int d = 0; d < 3; d++) E[k][d] = P[(k + 1) % 3][d] - P[k][d];
+  for (int d = 0; d < 3; d++) {
+    V[0][d] = 0;
+    V[1][d] = E[0][d];
+    V[2][d] = -E[2][d];
+  }
+  f->n[0] = V[1][1] * V[2][2] - V[1][2] * V[2][1];
+  f->n[1] = V[1][2] * V[2][0] - V[1][0] * V[2][2];
+  f->n[2] = V[1][0] * V[2][1] - V[1][1] * V[2][0];
+  f->rn = 0.5 * (fabs(f->n[0]) + fabs(f->n[1]) + fabs(f->n[2]));
+  double Em = 0, M = 0;
+  for (int d = 0; d < 3; d++) {
+    Em = fmax(Em, fmax(fabs(V[1][d]), fabs(V[2][d])));
+    M = fmax(M, hi[d] - lo[d]);
+  }
+  double W = Em + M + 2;
+  f->sn = FILTER_SLACK * Em * Em * W;
+  f->se = FILTER_SLACK * Em * W;
+  f->limit = f->rn + f->sn;
+  f->ne = 0;
+  for (int p = 0; p < 3; p++) {
+    int s = (p + 1) % 3, t = (p + 2) % 3;
+    for (int k = 0; k < 3; k++) {
+      double al = -E[k][t], be = E[k][s];
+      if (al == 0 && be == 0) continue;
+      const double *vk = V[k], *vo = V[(k + 2) % 3];
+      double ca = al * vk[s] + be * vk[t], cb = al * vo[s] + be * vo[t];
+      int i = f->ne++;
+      f->al[i] = al;
+      f->be[i] = be;
+      f->s[i] = s;
+      f->t[i] = t;
+      f->clo[i] = fmin(ca, cb);
+      f->chi[i] = fmax(ca, cb);
+      f->r[i] = 0.5 * (fabs(al) + fabs(be));
+    }
+  }
+}
+
+/* -1: certainly no intersection; 1: certainly one; 0: ask the exact test. */
+static inline int filter_test(const tri_filter *f, const double *a, const int32_t *q) {
+  double qr[3] = {q[0] + 0.5 - a[0], q[1] + 0.5 - a[1], q[2] + 0.5 - a[2]};
+  int sure = 1;
+  double dist = fabs(f->n[0] * qr[0] + f->n[1] * qr[1] + f->n[2] * qr[2]);
+  double gap = dist - f->rn;
+  if (gap > f->sn) return -1;
+  if (gap >= -f->sn) sure = 0;
+  for (int i = 0; i < f->ne; i++) {
+    double g = f->al[i] * qr[f->s[i]] + f->be[i] * qr[f->t[i]];
+    /* Triangle interval [clo - g, chi - g] against box [-r, r]. */
+    double gp = fmax(f->clo[i] - g - f->r[i], -f->r[i] - (f->chi[i] - g));
+    if (gp > f->se) return -1;
+    if (gp >= -f->se) sure = 0;
+  }
+  return sure;
 }
 
 static vox_status surf_triangle(surf_worker *w, const double *a, const double *b,
@@ -125,35 +226,38 @@ static vox_status surf_triangle(surf_worker *w, const double *a, const double *b
   }
 
   /* 3. */
-  double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-  double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-  double nx = e1[1] * e2[2] - e1[2] * e2[1];
-  double ny = e1[2] * e2[0] - e1[0] * e2[2];
-  double nz = e1[0] * e2[1] - e1[1] * e2[0];
-  double r = 0.5 * (fabs(nx) + fabs(ny) + fabs(nz));
-  double E = 0, M = 0;
-  for (int d = 0; d < 3; d++) {
-    E = fmax(E, fmax(fabs(e1[d]), fabs(e2[d])));
-    M = fmax(M, hi[d] - lo[d]);
-  }
-  double limit = r + PLANE_SLACK * E * E * (M + 2);
-  double dy[64];  /* n_y (j + 1/2 - a_y) per j, when the range is short */
-  int32_t ny_n = r1[1] - r0[1] + 1;
-  int cache_y = ny_n <= 64;
-  if (cache_y)
-    for (int32_t j = 0; j < ny_n; j++) dy[j] = ny * (r0[1] + j + 0.5 - a[1]);
-
-  for (int32_t i = r0[0]; i <= r1[0]; i++) {
-    double dx = nx * (i + 0.5 - a[0]);
-    for (int32_t j = r0[1]; j <= r1[1]; j++) {
-      double dxy = dx + (cache_y ? dy[j - r0[1]] : ny * (j + 0.5 - a[1]));
-      for (int32_t k = r0[2]; k <= r1[2]; k++) {
-        double dist = dxy + nz * (k + 0.5 - a[2]);
-        if (fabs(dist) > limit) continue;
-        /* 4. */
-        w->exact++;
-        if (!vox_exact_tri_box(a, b, c, i, j, k)) continue;
-        if ((st = vox_btab_set(&w->tab, (uint32_t)i, (uint32_t)j, (uint32_t)k))) return st;
+  tri_filter f;
+  filter_init(&f, a, b, c, lo, hi);
+  /* Loop over the two minor axes of n and solve the range of the major
+  ** axis w from the plane test, widened by one voxel each way (the range
+  ** only saves iterations; every voxel still gets the full filter). */
+  int w_ax = 0;
+  for (int d = 1; d < 3; d++)
+    if (fabs(f.n[d]) > fabs(f.n[w_ax])) w_ax = d;
+  int u_ax = (w_ax + 1) % 3, v_ax = (w_ax + 2) % 3;
+  int32_t q[3];
+  for (q[u_ax] = r0[u_ax]; q[u_ax] <= r1[u_ax]; q[u_ax]++) {
+    double du = f.n[u_ax] * (q[u_ax] + 0.5 - a[u_ax]);
+    for (q[v_ax] = r0[v_ax]; q[v_ax] <= r1[v_ax]; q[v_ax]++) {
+      double duv = du + f.n[v_ax] * (q[v_ax] + 0.5 - a[v_ax]);
+      /* |duv + n_w (x + 1/2 - a_w)| <= limit  for x in [x0, x1] */
+      double nw = f.n[w_ax];
+      double t0 = (-f.limit - duv) / nw, t1 = (f.limit - duv) / nw;
+      if (t0 > t1) { double t = t0; t0 = t1; t1 = t; }
+      double x0 = floor(t0 + a[w_ax] - 0.5) - 1, x1 = ceil(t1 + a[w_ax] - 0.5) + 1;
+      int32_t w0 = r0[w_ax], w1 = r1[w_ax];
+      if (x0 > w0) w0 = x0 > w1 ? w1 + 1 : (int32_t)x0;
+      if (x1 < w1) w1 = x1 < w0 ? w0 - 1 : (int32_t)x1;
+      for (q[w_ax] = w0; q[w_ax] <= w1; q[w_ax]++) {
+        int v = filter_test(&f, a, q);
+        if (v < 0) continue;
+        if (v == 0) {
+          /* 4. */
+          w->exact++;
+          if (!vox_exact_tri_box(a, b, c, q[0], q[1], q[2])) continue;
+        }
+        if ((st = vox_btab_set(&w->tab, (uint32_t)q[0], (uint32_t)q[1], (uint32_t)q[2])))
+          return st;
       }
     }
   }

@@ -66,11 +66,14 @@ vox_status vox_fail_errno(vox_error *err, int e, const char *fmt, ...) {
 
 char *vox_error_format(const vox_error *e, char *buf, size_t n) {
   if (!n) return buf;
-  const char *problem = e->status == VOX_E_IO && e->sys_errno
-                            ? strerror(e->sys_errno)
-                            : vox_strerror(e->status);
-  if (e->what[0]) snprintf(buf, n, "%s: %s", problem, e->what);
-  else snprintf(buf, n, "%s", problem);
+  if (e->status == VOX_E_IO && e->sys_errno) {
+    if (e->what[0]) snprintf(buf, n, "%s: %s", e->what, strerror(e->sys_errno));
+    else snprintf(buf, n, "%s", strerror(e->sys_errno));
+  } else if (e->what[0]) {
+    snprintf(buf, n, "%s: %s", vox_strerror(e->status), e->what);
+  } else {
+    snprintf(buf, n, "%s", vox_strerror(e->status));
+  }
   return buf;
 }
 

@@ -30,7 +30,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   int P = data[1] & 1;
   uint32_t R = (uint32_t)data[2] | (uint32_t)data[3] << 8;
   uint32_t A = (uint32_t)data[4] | (uint32_t)data[5] << 8;
-  uint64_t *codes = malloc((A ? A : 1) * sizeof *codes);
+  uint64_t *codes = malloc(((size_t)A + FMT_REC_SLACK) * sizeof *codes);
   uint32_t *rs = malloc(((size_t)R + 1) * sizeof *rs);
   const char *what = NULL;
   if (codes && rs &&
