@@ -1,12 +1,15 @@
 /*
 ** container.c: pieces of the trace container layer shared by the writer
-** and the reader: frame sealing and checksums, and the header rules.
+** and the reader: frame sealing and checksums, the header rules, and the
+** module's growable-array helper.
 */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 #include <xxhash.h>
 
 #include "fmt_container.h"
+#include "fmt_internal.h"
 #include "fmt_le.h"
 
 uint64_t fmt_frame_sum(const uint8_t *buf, uint32_t body_size) {
@@ -60,4 +63,15 @@ fmt_status fmt_header_check(const fmt_trace_header *h, const char **what) {
   if (sl > FMT_NAME_MAX || cl > FMT_NAME_MAX) BAD(FMT_E_CORRUPT, "name longer than 255 bytes");
   return FMT_OK;
 #undef BAD
+}
+
+fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
+  if (*cap >= need) return FMT_OK;
+  size_t c = *cap ? *cap : 16;
+  while (c < need) c *= 2;
+  void *q = realloc(*p, c * elem);
+  if (!q) return FMT_E_NOMEM;
+  *p = q;
+  *cap = c;
+  return FMT_OK;
 }

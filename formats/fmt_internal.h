@@ -4,7 +4,8 @@
 ** Nothing here is part of the public interface (that is fmt.h).  The header
 ** is included only by the .c files of formats/ and by white-box tests.  It holds:
 **
-**   1. fmt_seterr(), the one way library code fills an fmt_error.
+**   1. fmt_seterr(), the one way library code fills an fmt_error, and
+**      fmt_grow(), the one growable-array helper.
 **   2. Test hooks: globals that a test may set to force a rarely taken path.
 */
 #ifndef OCTRACE_FMT_INTERNAL_H
@@ -23,6 +24,11 @@
 ** status sys_errno is 0.  errno itself is left unchanged. */
 fmt_status fmt_seterr(fmt_error *err, fmt_status st, int64_t offset,
                       int64_t chunk, const char *what);
+
+/* Grow *p (an array of elem-byte items with *cap allocated) to hold at
+** least need items: doubling, so appends are amortized O(1).  Returns
+** FMT_E_NOMEM, leaving *p as it was, when realloc fails. */
+fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem);
 
 /* 2. Test hooks.  Not thread safe; only tests write them. */
 

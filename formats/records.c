@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fmt_internal.h"
 #include "fmt_le.h"
 
 #if defined(__GNUC__)
@@ -45,18 +46,6 @@ void fmt_renc_free(fmt_renc *e) {
   e->len = e->cap = e->cnt_len = e->cnt_cap = e->out_cap = 0;
 }
 
-/* Make room for `need` more bytes after `len` in *buf. */
-static fmt_status reserve(uint8_t **buf, size_t *cap, size_t len, size_t need) {
-  if (*cap - len >= need) return FMT_OK;
-  size_t c = *cap ? *cap : 65536;
-  while (c - len < need) c *= 2;
-  uint8_t *b = realloc(*buf, c);
-  if (!b) return FMT_E_NOMEM;
-  *buf = b;
-  *cap = c;
-  return FMT_OK;
-}
-
 /* Plain mode: the symbol section is the stream.  Prefix mode: the stream
 ** is varint(count section length), the count section, the symbols. */
 fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len) {
@@ -66,7 +55,7 @@ fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len) {
     return FMT_OK;
   }
   size_t need = 10 + e->cnt_len + e->len;
-  fmt_status st = reserve(&e->out, &e->out_cap, 0, need);
+  fmt_status st = fmt_grow((void **)&e->out, &e->out_cap, need, 1);
   if (st) return st;
   size_t n = fmt_put_varint(e->out, e->cnt_len);
   if (e->cnt_len) memcpy(e->out + n, e->cnt, e->cnt_len);
@@ -84,8 +73,8 @@ fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len) {
 fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy) {
   assert(copy <= n);
   assert(e->prefix || copy == 0);
-  fmt_status st = reserve(&e->buf, &e->cap, e->len, 1 + (n - copy) * FMT_REC_MAX_PER_ACCESS);
-  if (!st && e->prefix) st = reserve(&e->cnt, &e->cnt_cap, e->cnt_len, 10);
+  fmt_status st = fmt_grow((void **)&e->buf, &e->cap, e->len + 1 + (n - copy) * FMT_REC_MAX_PER_ACCESS, 1);
+  if (!st && e->prefix) st = fmt_grow((void **)&e->cnt, &e->cnt_cap, e->cnt_len + 10, 1);
   if (st) return st;
   uint8_t *p = e->buf + e->len;
   uint64_t prev = e->prev;
@@ -347,7 +336,27 @@ fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) {
   return nodeset_add_group(s, code >> 3, 1u << (code & 7));
 }
 
+#ifndef NDEBUG
+/* Invariant checker: the counts agree with the bits (count = the root flag
+** plus every mask's popcount = the sum of per_depth), the table maps each
+** block once, and the cache points at live blocks. */
+static int nodeset_ok(const fmt_nodeset *s) {
+  uint64_t bits = (uint64_t)s->has_root, sum = 0, blocks = 0;
+  for (size_t i = 0; i < s->nblocks * 64; i++) bits += (uint64_t)__builtin_popcount(s->masks[i]);
+  for (unsigned d = 0; d < FMT_MORTON_MAX_DEPTH; d++) sum += s->per_depth[d];
+  for (size_t i = 0; s->bkey && i <= s->tmask; i++) {
+    if (!s->bkey[i]) continue;
+    if (s->bidx[i] >= s->nblocks) return 0;
+    blocks++;
+  }
+  for (unsigned d = 0; d < FMT_MORTON_MAX_DEPTH; d++)
+    if (s->last_name[d] && s->last_idx[d] >= s->nblocks) return 0;
+  return bits == s->count && sum == s->count && blocks == s->nblocks;
+}
+#endif
+
 fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src) {
+  assert(nodeset_ok(src));
   if (src->has_root && fmt_nodeset_add(dst, 1)) return FMT_E_NOMEM;
   for (size_t i = 0; src->bkey && i <= src->tmask; i++) {
     if (!src->bkey[i]) continue;
@@ -359,5 +368,6 @@ fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src) {
       if (st) return st;
     }
   }
+  assert(nodeset_ok(dst));
   return FMT_OK;
 }

@@ -461,16 +461,6 @@ void fmt_decoder_free(fmt_decoder *d) {
   free(d);
 }
 
-static int reserve(void **p, size_t *cap, size_t n, size_t elem) {
-  if (*cap >= n) return 1;
-  size_t c = n + n / 4 + 64;
-  void *q = realloc(*p, c * elem);
-  if (!q) return 0;
-  *p = q;
-  *cap = c;
-  return 1;
-}
-
 /* Decode chunk i.
 **   1. Read the frame; check type, size and checksum before anything else.
 **   2. Check its fields against the index entry, and the reserved fields.
@@ -484,7 +474,7 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
   const int64_t off = (int64_t)c->offset, ci = (int64_t)i;
   fmt_status st;
   /* 1. */
-  if (!reserve((void **)&d->frame, &d->frame_cap, c->size, 1)) return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
+  if (fmt_grow((void **)&d->frame, &d->frame_cap, c->size, 1)) return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
   if ((st = rd(r, c->offset, d->frame, c->size, err, ci, "chunk"))) return st;
   const uint8_t *f = d->frame;
   uint32_t body = c->size - FMT_FRAME_OVERHEAD;
@@ -518,7 +508,7 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
     if (ZSTD_getFrameContentSize(pay, pay_len) != raw ||
         ZSTD_findFrameCompressedSize(pay, pay_len) != pay_len)
       return fmt_seterr(err, FMT_E_ZSTD, off, ci, "zstd frame size");
-    if (!reserve((void **)&d->sym, &d->sym_cap, raw ? raw : 1, 1)) return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
+    if (fmt_grow((void **)&d->sym, &d->sym_cap, raw ? raw : 1, 1)) return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
     size_t got = ZSTD_decompressDCtx(d->dctx, d->sym, raw, pay, pay_len);
     if (ZSTD_isError(got) || got != raw) return fmt_seterr(err, FMT_E_ZSTD, off, ci, "zstd payload");
     sym = d->sym;
@@ -527,8 +517,8 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
   }
 
   /* 4. */
-  if (!reserve((void **)&d->codes, &d->codes_cap, (size_t)c->access_count + FMT_REC_SLACK, sizeof *d->codes) ||
-      !reserve((void **)&d->ray_start, &d->rays_cap, (size_t)c->ray_count + 1, sizeof *d->ray_start))
+  if (fmt_grow((void **)&d->codes, &d->codes_cap, (size_t)c->access_count + FMT_REC_SLACK, sizeof *d->codes) ||
+      fmt_grow((void **)&d->ray_start, &d->rays_cap, (size_t)c->ray_count + 1, sizeof *d->ray_start))
     return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
   const char *what = NULL;
   st = fmt_rec_decode(sym, raw, r->h.depth, (flags & FMT_RF_PREFIX) != 0, c->ray_count,

@@ -106,17 +106,6 @@ static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
   return FMT_OK;
 }
 
-static fmt_status grow(void **p, size_t *cap, size_t need, size_t elem) {
-  if (*cap >= need) return FMT_OK;
-  size_t c = *cap ? *cap : 16;
-  while (c < need) c *= 2;
-  void *q = realloc(*p, c * elem);
-  if (!q) return FMT_E_NOMEM;
-  *p = q;
-  *cap = c;
-  return FMT_OK;
-}
-
 static fmt_status unit_fail(tw_unit *u, fmt_status st) {
   if (!u->err) {
     u->err = st;
@@ -137,7 +126,7 @@ static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   fmt_status st = fmt_renc_stream(&u->enc, &stream, &raw);
   if (st) return unit_fail(u, st);
   size_t bound = w->o.codec == FMT_CODEC_ZSTD ? ZSTD_compressBound(raw) : raw;
-  st = grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
+  st = fmt_grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
   if (st) return unit_fail(u, st);
 
   /* 1. */
@@ -170,7 +159,7 @@ static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   if ((st = sink_write(u->sink, u->frame, total))) return unit_fail(u, st);
 
   /* 3. */
-  if ((st = grow((void **)&u->ent, &u->cap_ent, u->nent + 1, sizeof *u->ent))) return unit_fail(u, st);
+  if ((st = fmt_grow((void **)&u->ent, &u->cap_ent, u->nent + 1, sizeof *u->ent))) return unit_fail(u, st);
   tw_entry *e = &u->ent[u->nent++];
   e->type = FMT_T_DATA;
   e->ci.offset = off;
@@ -328,7 +317,7 @@ fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
     if ((st = fmt_nodeset_add(&u->set, codes[i]))) return unit_fail(u, st);
 
   /* 5. */
-  if ((st = grow((void **)&u->last, &u->last_cap, n, sizeof *u->last))) return unit_fail(u, st);
+  if ((st = fmt_grow((void **)&u->last, &u->last_cap, n, sizeof *u->last))) return unit_fail(u, st);
   if (n > lcp) memcpy(u->last + lcp, codes + lcp, (n - lcp) * sizeof *codes);
   u->last_len = n;
   u->chunk_rays++;
@@ -359,7 +348,7 @@ fmt_status fmt_tw_meta(fmt_trace_writer *w, const char *key, const char *value) 
   fmt_status st = sink_write(&w->out, buf, total);
   free(buf);
   if (st) return st;
-  if ((st = grow((void **)&w->meta, &w->cap_meta, w->nmeta + 1, sizeof *w->meta))) return st;
+  if ((st = fmt_grow((void **)&w->meta, &w->cap_meta, w->nmeta + 1, sizeof *w->meta))) return st;
   tw_entry *e = &w->meta[w->nmeta++];
   memset(e, 0, sizeof *e);
   e->type = FMT_T_META;
@@ -436,6 +425,13 @@ fmt_status fmt_tw_close(fmt_trace_writer *w, fmt_error *err) {
   qsort(all, ne, sizeof *all, entry_cmp);
 
   /* 3. */
+#ifndef NDEBUG
+  for (uint32_t i = 0; i < K; i++) { /* invariant: levels sum to the unit */
+    uint64_t sum = 0;
+    for (uint32_t d = 0; d < D; d++) sum += w->u[i].st.level_accesses[d];
+    assert(sum == w->u[i].st.accesses);
+  }
+#endif
   uint64_t total_fp[FMT_MORTON_MAX_DEPTH] = {0};
   for (uint32_t i = 0; i < K; i++)
     memcpy(w->u[i].st.level_footprint, w->u[i].set.per_depth, sizeof total_fp);

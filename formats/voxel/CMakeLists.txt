@@ -44,3 +44,34 @@ target_link_libraries(octrace_vox
 
 add_executable(voxelize voxelize.c)
 target_link_libraries(voxelize PRIVATE octrace_vox octrace_warnings)
+
+# ---- tests (sources in tests/, registered here next to the module) ----
+# test_vox      library tests; the naive reference (vox_ref.cpp) and the
+#               bad-file writer (vox_badvdb.cpp) are C++ test helpers
+# test_vox_cli  runs build/bin/voxelize
+# Catalogue meshes are extracted into the build tree, not the user's cache.
+set(OCTRACE_VOX_TESTDIR ${PROJECT_SOURCE_DIR}/tests)
+set(OCTRACE_VOX_TESTENV OCTRACE_CACHE=${CMAKE_BINARY_DIR}/test-cache)
+
+add_executable(test_vox
+  ${OCTRACE_VOX_TESTDIR}/test_vox.c
+  ${OCTRACE_VOX_TESTDIR}/vox_ref.cpp
+  ${OCTRACE_VOX_TESTDIR}/vox_badvdb.cpp)
+target_include_directories(test_vox PRIVATE ${OCTRACE_VOX_TESTDIR})
+target_compile_definitions(test_vox PRIVATE
+  OCTRACE_TESTDATA="${OCTRACE_VOX_TESTDIR}" OCTRACE_BINDIR="${CMAKE_BINARY_DIR}/bin")
+target_link_libraries(test_vox PRIVATE octrace_vox octrace_warnings CGAL::CGAL
+  octrace_openvdb PkgConfig::XXHASH m)
+set_target_properties(test_vox PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME test_vox COMMAND test_vox)
+set_tests_properties(test_vox PROPERTIES ENVIRONMENT "${OCTRACE_VOX_TESTENV}")
+
+add_executable(test_vox_cli ${OCTRACE_VOX_TESTDIR}/test_vox_cli.c)
+target_include_directories(test_vox_cli PRIVATE ${OCTRACE_VOX_TESTDIR})
+target_compile_definitions(test_vox_cli PRIVATE
+  OCTRACE_TESTDATA="${OCTRACE_VOX_TESTDIR}" OCTRACE_BINDIR="${CMAKE_BINARY_DIR}/bin")
+target_link_libraries(test_vox_cli PRIVATE octrace_vox octrace_warnings)
+set_target_properties(test_vox_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(test_vox_cli voxelize)
+add_test(NAME test_vox_cli COMMAND test_vox_cli)
+set_tests_properties(test_vox_cli PROPERTIES ENVIRONMENT "${OCTRACE_VOX_TESTENV}")
