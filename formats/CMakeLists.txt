@@ -24,4 +24,3 @@ endif()
 
 add_executable(traceinfo traceinfo.c)
 target_link_libraries(traceinfo PRIVATE octrace_fmt octrace_warnings)
-add_subdirectory(voxel)
