@@ -22,6 +22,8 @@ octrace_test(test_afile test_afile.c)
 octrace_test(test_trace test_trace.c)
 octrace_test(test_records test_records.c)
 target_include_directories(test_records PRIVATE ${CMAKE_SOURCE_DIR}/formats)
+octrace_test(test_tg test_tg.c)
+target_link_libraries(test_tg PRIVATE octrace_tg m)
 
 add_subdirectory(bench)
 

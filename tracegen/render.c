@@ -1,0 +1,512 @@
+/*
+** render.c: tiles to units, and the parallel render (tracegen.md, "Tiles
+** and units").
+**
+** Ray order.  The image is cut into T x T tiles, numbered row-major; edge
+** tiles are clipped.  Inside a tile, pixels go in raster order.  A unit's
+** rays are its tiles' pixels, tile after tile:
+**   block       the tile grid is split into gx x gy rectangles (gx gy = K,
+**               the factor pair whose ratio is nearest the tile grid's
+**               aspect, ties to the wider), rectangle u = (row-major) goes to
+**               unit u, which walks its tiles row-major;
+**   interleave  unit u gets tiles u, u + K, u + 2K, ...;
+**   octant      every ray is traced once, in the order of all tiles
+**               row-major, and each read of node m goes to unit
+**               (m & 7) mod K; every unit therefore has every ray, some of
+**               them empty.
+**
+** Jobs.  A job is a run of whole tiles of one unit (for octant: of the
+** shared order) holding about cfg->batch rays.  Jobs are listed unit by
+** unit in turn (job 0 of every unit, then job 1, ...) and workers claim
+** them in list order.  A finished job's reads wait in its buffer until
+** every earlier job of its unit has been appended to the trace writer; the
+** worker that completes the chain appends it (under the commit lock), so
+** the writer always sees a unit's rays in order whatever the threads did.
+** A worker may run at most JOBS_AHEAD jobs past the oldest job not yet
+** committed, which bounds the memory of waiting buffers.
+*/
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "tg_internal.h"
+
+/* How far workers may run ahead of the commit point, in jobs per thread.
+** Default 4: enough that a slow job rarely stalls the others; each waiting
+** job holds its reads (about 8 bytes x reads per ray x batch). */
+#define JOBS_AHEAD_PER_THREAD 4
+#define DEFAULT_BATCH 2048
+
+/* ------------------------------------------------------------- tiles */
+
+typedef struct tiling {
+  unsigned W, H, T, K;
+  int assign;
+  unsigned ntx, nty;         /* tiles per row, per column */
+  unsigned gx, gy;           /* block: rectangles per row, per column */
+} tiling;
+
+static void tiling_init(const tg_config *cfg, tiling *t) {
+  t->W = cfg->width;
+  t->H = cfg->height;
+  t->T = cfg->tile;
+  t->K = cfg->units;
+  t->assign = cfg->assign;
+  t->ntx = (t->W + t->T - 1) / t->T;
+  t->nty = (t->H + t->T - 1) / t->T;
+  t->gx = t->K;
+  t->gy = 1;
+  if (t->assign == FMT_ASSIGN_BLOCK) {
+    double want = log((double)t->ntx / (double)t->nty), best = INFINITY;
+    for (unsigned gx = 1; gx <= t->K; gx++) {
+      if (t->K % gx) continue;
+      unsigned gy = t->K / gx;
+      double e = fabs(log((double)gx / (double)gy) - want);
+      if (e <= best) { best = e; t->gx = gx; t->gy = gy; }
+    }
+  }
+}
+
+/* Tile rectangle of block unit u: columns [*x0, *x1), rows [*y0, *y1). */
+static void block_rect(const tiling *t, unsigned u, unsigned *x0, unsigned *x1, unsigned *y0,
+                       unsigned *y1) {
+  unsigned bx = u % t->gx, by = u / t->gx;
+  *x0 = (unsigned)((uint64_t)bx * t->ntx / t->gx);
+  *x1 = (unsigned)((uint64_t)(bx + 1) * t->ntx / t->gx);
+  *y0 = (unsigned)((uint64_t)by * t->nty / t->gy);
+  *y1 = (unsigned)((uint64_t)(by + 1) * t->nty / t->gy);
+}
+
+/* Number of tiles of unit u, and its j-th tile. */
+static uint64_t unit_tiles(const tiling *t, unsigned u) {
+  uint64_t all = (uint64_t)t->ntx * t->nty;
+  if (t->assign == FMT_ASSIGN_OCTANT || t->K == 1) return all;
+  if (t->assign == FMT_ASSIGN_INTERLEAVE) return all > u ? (all - u + t->K - 1) / t->K : 0;
+  unsigned x0, x1, y0, y1;
+  block_rect(t, u, &x0, &x1, &y0, &y1);
+  return (uint64_t)(x1 - x0) * (y1 - y0);
+}
+
+static void unit_tile(const tiling *t, unsigned u, uint64_t j, unsigned *tx, unsigned *ty) {
+  uint64_t k;
+  if (t->assign == FMT_ASSIGN_OCTANT || t->K == 1) {
+    k = j;
+  } else if (t->assign == FMT_ASSIGN_INTERLEAVE) {
+    k = u + j * t->K;
+  } else {
+    unsigned x0, x1, y0, y1;
+    block_rect(t, u, &x0, &x1, &y0, &y1);
+    *tx = x0 + (unsigned)(j % (x1 - x0));
+    *ty = y0 + (unsigned)(j / (x1 - x0));
+    return;
+  }
+  *tx = (unsigned)(k % t->ntx);
+  *ty = (unsigned)(k / t->ntx);
+}
+
+static unsigned tile_w(const tiling *t, unsigned tx) {
+  unsigned x = tx * t->T;
+  return t->W - x < t->T ? t->W - x : t->T;
+}
+static unsigned tile_h(const tiling *t, unsigned ty) {
+  unsigned y = ty * t->T;
+  return t->H - y < t->T ? t->H - y : t->T;
+}
+
+uint64_t tg_unit_rays(const tg_config *cfg, unsigned u) {
+  tiling t;
+  tiling_init(cfg, &t);
+  if (u >= t.K) return 0;
+  uint64_t n = 0, nt = unit_tiles(&t, u);
+  for (uint64_t j = 0; j < nt; j++) {
+    unsigned tx, ty;
+    unit_tile(&t, u, j, &tx, &ty);
+    n += (uint64_t)tile_w(&t, tx) * tile_h(&t, ty);
+  }
+  return n;
+}
+
+void tg_unit_pixel(const tg_config *cfg, unsigned u, uint64_t i, unsigned *px, unsigned *py) {
+  tiling t;
+  tiling_init(cfg, &t);
+  uint64_t nt = unit_tiles(&t, u);
+  for (uint64_t j = 0; j < nt; j++) {
+    unsigned tx, ty;
+    unit_tile(&t, u, j, &tx, &ty);
+    uint64_t n = (uint64_t)tile_w(&t, tx) * tile_h(&t, ty);
+    if (i < n) {
+      *px = tx * t.T + (unsigned)(i % tile_w(&t, tx));
+      *py = ty * t.T + (unsigned)(i / tile_w(&t, tx));
+      return;
+    }
+    i -= n;
+  }
+  *px = *py = 0xFFFFFFFFu;
+}
+
+/* ------------------------------------------------------------- one ray */
+
+size_t tg_max_reads(const tg_svo *s, const tg_method *m) {
+  (void)m;
+  /* A line meets at most 3n - 2 cells of an n^3 grid, and the ordered
+  ** traversal reads each internal node it meets at most once. */
+  size_t n = 0;
+  for (unsigned d = 0; d < s->depth; d++) n += 3 * ((size_t)1 << d) - 2;
+  return n;
+}
+
+static tg_status trace_one(const tg_svo *s, const tg_method *m, const tg_ray *r, tg_reads *rd,
+                           tg_hit *hit) {
+  if (m->traversal == FMT_TRAV_ORDERED && m->precision == FMT_PREC_DOUBLE)
+    return tg_trav_ordered_double(s, r, rd, hit);
+  return TG_E_ARG;
+}
+
+tg_status tg_trace_ray(const tg_svo *s, const tg_method *m, const tg_ray *r, uint64_t *reads,
+                       size_t cap, size_t *nreads, tg_hit *hit) {
+  for (int a = 0; a < 3; a++)
+    if (!isfinite(r->o[a]) || !isfinite(r->d[a])) return TG_E_ARG;
+  if (r->d[0] == 0 && r->d[1] == 0 && r->d[2] == 0) return TG_E_ARG;
+  tg_reads rd = {reads, 0, cap, 1};
+  tg_status st = trace_one(s, m, r, &rd, hit);
+  *nreads = rd.n;
+  return st;
+}
+
+/* ------------------------------------------------------------- render */
+
+typedef struct job {
+  unsigned unit;             /* its unit (octant: 0, shared order) */
+  uint64_t tile0, ntiles;    /* tiles [tile0, tile0 + ntiles) of the unit */
+  uint64_t nrays;
+  int done;                  /* rendered, waiting for commit */
+  uint64_t *reads;           /* all reads of its rays, ray after ray */
+  size_t nreads, cap;
+  uint32_t *len;             /* reads per ray */
+  uint8_t *hit;              /* hit flag per ray */
+} job;
+
+typedef struct render {
+  const tg_svo *s;
+  const tg_config *cfg;
+  tiling t;
+  tg_cam cam;
+  fmt_trace_writer *w;
+  tg_frame *frame;
+  job *jobs;
+  size_t njobs;
+  size_t *unit_next;         /* per unit: index into jobs of its next job to commit */
+  size_t **unit_jobs;        /* per unit: its job indices in order */
+  size_t *unit_njobs;
+  size_t *unit_pos;          /* per unit: position in unit_jobs of the next commit */
+  atomic_size_t next;        /* next job to claim */
+  size_t committed_floor;    /* lowest job index not yet committed */
+  size_t ahead;              /* claim limit past committed_floor */
+  pthread_mutex_t mu;        /* guards commits, done flags, err */
+  pthread_cond_t cv;         /* signalled when committed_floor moves */
+  tg_status err;
+  fmt_status wst;
+  tg_progress_fn progress;
+  void *user;
+  atomic_uint_fast64_t rays_done, hits, reads, steps;
+  uint64_t total_rays;
+} render;
+
+/* Append the reads of job j to the writer (octant: split by unit). */
+static tg_status commit_job(render *R, job *jb, uint64_t *scratch) {
+  if (!R->w) return TG_OK;
+  const unsigned K = R->t.K;
+  if (R->t.assign == FMT_ASSIGN_OCTANT && K > 1) {
+    for (unsigned u = 0; u < K; u++) {
+      size_t off = 0;
+      for (uint64_t i = 0; i < jb->nrays; i++) {
+        size_t n = 0;
+        for (uint32_t k = 0; k < jb->len[i]; k++) {
+          uint64_t c = jb->reads[off + k];
+          if ((c & 7) % K == u) scratch[n++] = c;
+        }
+        off += jb->len[i];
+        fmt_status st = fmt_tw_ray(R->w, u, scratch, n, jb->hit[i]);
+        if (st) { R->wst = st; return TG_E_TRACE; }
+      }
+    }
+    return TG_OK;
+  }
+  size_t off = 0;
+  for (uint64_t i = 0; i < jb->nrays; i++) {
+    fmt_status st = fmt_tw_ray(R->w, jb->unit, jb->reads + off, jb->len[i], jb->hit[i]);
+    if (st) { R->wst = st; return TG_E_TRACE; }
+    off += jb->len[i];
+  }
+  return TG_OK;
+}
+
+/* Render job j into its buffers and the frame.
+**   1. For each tile of the job, each pixel in raster order: make the
+**      ray, cast it, append its reads, fill the frame.
+**   2. Count rays, hits, reads and steps. */
+static tg_status run_job(render *R, job *jb, tg_reads *rd) {
+  const tg_config *cfg = R->cfg;
+  uint64_t hits = 0, steps = 0, reads = 0, r = 0;
+  jb->len = malloc((jb->nrays ? jb->nrays : 1) * sizeof *jb->len);
+  jb->hit = malloc(jb->nrays ? jb->nrays : 1);
+  if (!jb->len || !jb->hit) return TG_E_NOMEM;
+  jb->nreads = 0;
+  const int keep = R->w != NULL;
+  tg_frame *fr = R->frame;
+  for (uint64_t j = 0; j < jb->ntiles; j++) {
+    unsigned tx, ty;
+    unit_tile(&R->t, jb->unit, jb->tile0 + j, &tx, &ty);
+    unsigned w = tile_w(&R->t, tx), h = tile_h(&R->t, ty);
+    for (unsigned yy = 0; yy < h; yy++)
+      for (unsigned xx = 0; xx < w; xx++, r++) {
+        unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
+        tg_ray ray;
+        tg_hit hit;
+        tg_cam_ray(&R->cam, px, py, &ray);
+        tg_status st = trace_one(R->s, &cfg->method, &ray, rd, &hit);
+        if (st) return st;
+        jb->len[r] = (uint32_t)rd->n;
+        jb->hit[r] = (uint8_t)hit.hit;
+        hits += (uint64_t)hit.hit;
+        steps += hit.steps;
+        reads += rd->n;
+        if (keep) {
+          if (jb->nreads + rd->n > jb->cap) {
+            size_t cap = jb->cap ? jb->cap : 4096;
+            while (cap < jb->nreads + rd->n) cap *= 2;
+            uint64_t *p = realloc(jb->reads, cap * sizeof *p);
+            if (!p) return TG_E_NOMEM;
+            jb->reads = p;
+            jb->cap = cap;
+          }
+          memcpy(jb->reads + jb->nreads, rd->c, rd->n * sizeof *rd->c);
+          jb->nreads += rd->n;
+        }
+        if (fr) {
+          size_t pix = (size_t)py * cfg->width + px;
+          if (fr->z) fr->z[pix] = hit.hit ? (float)hit.t : INFINITY;
+          if (fr->hit_x) fr->hit_x[pix] = hit.x;
+          if (fr->hit_y) fr->hit_y[pix] = hit.y;
+          if (fr->hit_z) fr->hit_z[pix] = hit.z;
+          if (fr->reads) fr->reads[pix] = (uint32_t)rd->n;
+          if (fr->unit) fr->unit[pix] = R->t.assign == FMT_ASSIGN_OCTANT && R->t.K > 1 ? 0xFFFFFFFFu : jb->unit;
+          if (fr->face) fr->face[pix] = hit.hit && hit.face == 0xFF ? 0xFE : hit.face;
+        }
+      }
+  }
+  atomic_fetch_add(&R->hits, hits);
+  atomic_fetch_add(&R->steps, steps);
+  atomic_fetch_add(&R->reads, reads);
+  atomic_fetch_add(&R->rays_done, jb->nrays);
+  return TG_OK;
+}
+
+static void free_job_buffers(job *jb) {
+  free(jb->reads);
+  free(jb->len);
+  free(jb->hit);
+  jb->reads = NULL;
+  jb->len = NULL;
+  jb->hit = NULL;
+  jb->cap = jb->nreads = 0;
+}
+
+/* Worker: claim, render, then commit every job whose turn has come. */
+static void *worker(void *arg) {
+  render *R = arg;
+  tg_reads rd = {NULL, 0, 0, 0};
+  uint64_t *scratch = NULL;
+  if (R->t.assign == FMT_ASSIGN_OCTANT && R->t.K > 1) {
+    scratch = malloc(tg_max_reads(R->s, &R->cfg->method) * sizeof *scratch);
+    if (!scratch) {
+      pthread_mutex_lock(&R->mu);
+      if (!R->err) R->err = TG_E_NOMEM;
+      pthread_cond_broadcast(&R->cv);
+      pthread_mutex_unlock(&R->mu);
+      return NULL;
+    }
+  }
+  for (;;) {
+    /* Claim the next job, waiting while too far ahead of the commits. */
+    pthread_mutex_lock(&R->mu);
+    size_t j = atomic_load(&R->next);
+    while (!R->err && j < R->njobs && j >= R->committed_floor + R->ahead) {
+      pthread_cond_wait(&R->cv, &R->mu);
+      j = atomic_load(&R->next);
+    }
+    if (R->err || j >= R->njobs) { pthread_mutex_unlock(&R->mu); break; }
+    atomic_store(&R->next, j + 1);
+    pthread_mutex_unlock(&R->mu);
+
+    job *jb = &R->jobs[j];
+    tg_status st = run_job(R, jb, &rd);
+    if (R->progress) R->progress(R->user, atomic_load(&R->rays_done), R->total_rays);
+
+    pthread_mutex_lock(&R->mu);
+    if (st && !R->err) R->err = st;
+    jb->done = 1;
+    /* Commit in unit order: for this job's unit, append while the next
+    ** job in line is done. */
+    unsigned u = jb->unit;
+    while (!R->err && R->unit_pos[u] < R->unit_njobs[u]) {
+      job *nx = &R->jobs[R->unit_jobs[u][R->unit_pos[u]]];
+      if (!nx->done) break;
+      tg_status cs = commit_job(R, nx, scratch);
+      if (cs) R->err = cs;
+      free_job_buffers(nx);
+      nx->done = 2;
+      R->unit_pos[u]++;
+    }
+    while (R->committed_floor < R->njobs && R->jobs[R->committed_floor].done == 2) R->committed_floor++;
+    pthread_cond_broadcast(&R->cv);
+    pthread_mutex_unlock(&R->mu);
+  }
+  free(rd.c);
+  free(scratch);
+  return NULL;
+}
+
+/* Plan the jobs: per unit, runs of whole tiles of about `batch` rays; then
+** list them unit by unit in turn. */
+static tg_status plan_jobs(render *R, unsigned batch) {
+  const tiling *t = &R->t;
+  const unsigned K = (t->assign == FMT_ASSIGN_OCTANT) ? 1 : t->K;
+  R->unit_jobs = calloc(t->K, sizeof *R->unit_jobs);
+  R->unit_njobs = calloc(t->K, sizeof *R->unit_njobs);
+  R->unit_pos = calloc(t->K, sizeof *R->unit_pos);
+  if (!R->unit_jobs || !R->unit_njobs || !R->unit_pos) return TG_E_NOMEM;
+  job **per = calloc(K, sizeof *per);
+  size_t *nper = calloc(K, sizeof *nper), total = 0;
+  if (!per || !nper) { free(per); free(nper); return TG_E_NOMEM; }
+  tg_status st = TG_OK;
+  for (unsigned u = 0; u < K && !st; u++) {
+    uint64_t nt = unit_tiles(t, u), j = 0;
+    size_t cap = 0;
+    while (j < nt) {
+      job jb;
+      memset(&jb, 0, sizeof jb);
+      jb.unit = u;
+      jb.tile0 = j;
+      while (j < nt && jb.nrays < batch) {
+        unsigned tx, ty;
+        unit_tile(t, u, j, &tx, &ty);
+        jb.nrays += (uint64_t)tile_w(t, tx) * tile_h(t, ty);
+        jb.ntiles++;
+        j++;
+      }
+      if (nper[u] == cap) {
+        cap = cap ? cap * 2 : 64;
+        job *p = realloc(per[u], cap * sizeof *p);
+        if (!p) { st = TG_E_NOMEM; break; }
+        per[u] = p;
+      }
+      per[u][nper[u]++] = jb;
+      R->total_rays += jb.nrays;
+    }
+    total += nper[u];
+  }
+  if (!st) {
+    R->jobs = calloc(total ? total : 1, sizeof *R->jobs);
+    if (!R->jobs) st = TG_E_NOMEM;
+  }
+  for (unsigned u = 0; u < K && !st; u++) {
+    R->unit_jobs[u] = malloc((nper[u] ? nper[u] : 1) * sizeof **R->unit_jobs);
+    if (!R->unit_jobs[u]) st = TG_E_NOMEM;
+  }
+  for (size_t round = 0; !st && R->njobs < total; round++)
+    for (unsigned u = 0; u < K; u++)
+      if (round < nper[u]) {
+        R->unit_jobs[u][R->unit_njobs[u]++] = R->njobs;
+        R->jobs[R->njobs++] = per[u][round];
+      }
+  for (unsigned u = 0; u < K; u++) free(per[u]);
+  free(per);
+  free(nper);
+  return st;
+}
+
+static double now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Render.
+**   1. Check the configuration; plan the jobs.
+**   2. Run the workers (the calling thread is one of them).
+**   3. Collect the totals. */
+tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, tg_frame *frame,
+                    tg_progress_fn progress, void *user, tg_stats *stats, fmt_status *wst) {
+  const char *what;
+  if (wst) *wst = FMT_OK;
+  if (cfg->width < 1 || cfg->height < 1 || cfg->tile < 1 || cfg->units < 1 ||
+      cfg->units > FMT_MAX_UNITS || cfg->assign < 0 || cfg->assign > FMT_ASSIGN_OCTANT ||
+      !(cfg->place.size > 0) || tg_camera_check(&cfg->camera, &what))
+    return TG_E_ARG;
+  if (cfg->method.traversal != FMT_TRAV_ORDERED || cfg->method.precision != FMT_PREC_DOUBLE)
+    return TG_E_ARG;
+  double t0 = now();
+  render R;
+  memset(&R, 0, sizeof R);
+  R.s = s;
+  R.cfg = cfg;
+  R.w = w;
+  R.frame = frame;
+  R.progress = progress;
+  R.user = user;
+  tiling_init(cfg, &R.t);
+  tg_cam_setup(&cfg->camera, &cfg->place, s->depth, cfg->width, cfg->height, &R.cam);
+  /* 1. */
+  tg_status st = plan_jobs(&R, cfg->batch ? cfg->batch : DEFAULT_BATCH);
+  unsigned threads = cfg->threads;
+  if (!threads) {
+    long c = sysconf(_SC_NPROCESSORS_ONLN);
+    threads = c > 0 ? (unsigned)c : 1;
+  }
+  if (threads > 256) threads = 256;
+  R.ahead = (size_t)threads * JOBS_AHEAD_PER_THREAD;
+  atomic_init(&R.next, 0);
+  atomic_init(&R.rays_done, 0);
+  atomic_init(&R.hits, 0);
+  atomic_init(&R.reads, 0);
+  atomic_init(&R.steps, 0);
+  pthread_mutex_init(&R.mu, NULL);
+  pthread_cond_init(&R.cv, NULL);
+
+  /* 2. */
+  if (!st) {
+    pthread_t tid[256];
+    unsigned started = 0;
+    for (unsigned i = 1; i < threads; i++) {
+      if (pthread_create(&tid[started], NULL, worker, &R)) { R.err = TG_E_THREAD; break; }
+      started++;
+    }
+    worker(&R);
+    for (unsigned i = 0; i < started; i++) pthread_join(tid[i], NULL);
+    st = R.err;
+  }
+
+  /* 3. */
+  if (stats) {
+    stats->rays = atomic_load(&R.rays_done);
+    stats->hits = atomic_load(&R.hits);
+    stats->reads = atomic_load(&R.reads);
+    stats->steps = atomic_load(&R.steps);
+    stats->seconds = now() - t0;
+  }
+  if (wst) *wst = R.wst;
+  for (size_t i = 0; i < R.njobs; i++) free_job_buffers(&R.jobs[i]);
+  free(R.jobs);
+  for (unsigned u = 0; u < R.t.K; u++) free(R.unit_jobs ? R.unit_jobs[u] : NULL);
+  free(R.unit_jobs);
+  free(R.unit_njobs);
+  free(R.unit_pos);
+  pthread_mutex_destroy(&R.mu);
+  pthread_cond_destroy(&R.cv);
+  return st;
+}

@@ -1,0 +1,164 @@
+/*
+** svo.c: the in-memory sparse voxel octree behind the thesis's model.
+**
+** The model (tg.h, part 2) names nodes by Morton code and gives each
+** internal node a 16-bit descriptor.  What the traversals need from it is,
+** for the node they stand on, which children are non-empty and where to
+** find them; this layout answers both with two loads:
+**
+**   level d (0..D-1) is an array of the internal nodes of depth d in
+**   ascending Morton order, each with
+**     mask[d][i]   bit o set when child o is non-empty (internal at depth
+**                  d+1 < D, a voxel when d = D-1), and
+**     first[d][i]  (d < D-1) the index in level d+1 of its first non-empty
+**                  child; child o sits at first + popcount(mask & (2^o-1)).
+**
+** Sorted levels make the build a single bottom-up pass over the sorted voxel
+** codes (each level is the distinct parents of the one below, in order), and
+** make first[] a prefix sum of popcounts.  Memory is 5 bytes per internal
+** node.  The model's descriptor is rebuilt on demand by
+** tg_svo_descriptor(), by binary search on a level's codes; the renderer
+** never needs it, so the codes themselves are kept only for that and for
+** the tests (8 more bytes per node, counted in tg_svo_bytes()).
+*/
+#include <assert.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tg_internal.h"
+
+const char *tg_strerror(tg_status s) {
+  switch (s) {
+    case TG_OK: return "success";
+    case TG_E_NOMEM: return "out of memory";
+    case TG_E_ARG: return "invalid argument";
+    case TG_E_TRACE: return "trace writer failed";
+    case TG_E_LIMIT: return "read buffer too small for the ray";
+    case TG_E_THREAD: return "could not start a thread";
+  }
+  return "unknown error";
+}
+
+void tg_svo_free(tg_svo *s) {
+  if (!s) return;
+  for (unsigned d = 0; d < FMT_MORTON_MAX_DEPTH; d++) {
+    free(s->mask[d]);
+    free(s->first[d]);
+    free(s->code[d]);
+  }
+  free(s);
+}
+
+/* Build bottom-up.
+**   1. Level D-1: the distinct parents of the voxels, each with the mask of
+**      its voxel children.
+**   2. Level d from level d+1 the same way, and first[d] as the running
+**      popcount of level d's masks (children are in the same order).
+**   3. Check the invariants (assert builds). */
+tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo **out) {
+  *out = NULL;
+  if (depth < 1 || depth > FMT_MORTON_MAX_DEPTH) return TG_E_ARG;
+  for (size_t i = 0; i < n; i++)
+    if (!fmt_morton_valid(voxels[i]) || fmt_morton_depth(voxels[i]) != depth ||
+        (i && voxels[i] <= voxels[i - 1]))
+      return TG_E_ARG;
+  tg_svo *s = calloc(1, sizeof *s);
+  if (!s) return TG_E_NOMEM;
+  s->depth = depth;
+  s->voxels = n;
+
+  /* 1, 2. Children of the level being built: codes `below`, count nb. */
+  const uint64_t *below = voxels;
+  size_t nb = n;
+  for (int d = (int)depth - 1; d >= 0; d--) {
+    size_t np = 0;
+    for (size_t i = 0; i < nb; i++)
+      if (i == 0 || (below[i] >> 3) != (below[i - 1] >> 3)) np++;
+    s->count[d] = np;
+    s->code[d] = malloc((np ? np : 1) * sizeof *s->code[d]);
+    s->mask[d] = calloc(np ? np : 1, 1);
+    if (d < (int)depth - 1) s->first[d] = malloc((np ? np : 1) * sizeof *s->first[d]);
+    if (!s->code[d] || !s->mask[d] || (d < (int)depth - 1 && !s->first[d])) {
+      tg_svo_free(s);
+      return TG_E_NOMEM;
+    }
+    size_t j = (size_t)-1;
+    for (size_t i = 0; i < nb; i++) {
+      uint64_t p = below[i] >> 3;
+      if (i == 0 || p != (below[i - 1] >> 3)) {
+        j++;
+        s->code[d][j] = p;
+        if (s->first[d]) s->first[d][j] = (uint32_t)i;
+      }
+      s->mask[d][j] |= (uint8_t)(1u << (below[i] & 7));
+    }
+    if (nb > UINT32_MAX) { tg_svo_free(s); return TG_E_ARG; }
+    below = s->code[d];
+    nb = np;
+  }
+  /* 3. */
+  assert(tg_svo_check(s));
+  *out = s;
+  return TG_OK;
+}
+
+#ifndef NDEBUG
+/* Invariant checker: each level is strictly ascending, every node's
+** children (by mask and first) are the nodes of the next level whose
+** parent it is, in order, and the root is the only node of level 0 (when
+** there is any voxel). */
+int tg_svo_check(const tg_svo *s) {
+  if (s->voxels == 0) return s->count[0] == 0;
+  if (s->count[0] != 1 || s->code[0][0] != 1) return 0;
+  for (unsigned d = 0; d + 1 < s->depth; d++) {
+    size_t next = 0;
+    for (size_t i = 0; i < s->count[d]; i++) {
+      if (i && s->code[d][i] <= s->code[d][i - 1]) return 0;
+      if (s->first[d][i] != next) return 0;
+      for (unsigned o = 0; o < 8; o++) {
+        if (!(s->mask[d][i] >> o & 1)) continue;
+        if (next >= s->count[d + 1] || s->code[d + 1][next] != (s->code[d][i] << 3 | o)) return 0;
+        next++;
+      }
+    }
+    if (next != s->count[d + 1]) return 0;
+  }
+  uint64_t leaves = 0;
+  for (size_t i = 0; i < s->count[s->depth - 1]; i++)
+    leaves += (uint64_t)__builtin_popcount(s->mask[s->depth - 1][i]);
+  return leaves == s->voxels;
+}
+#endif
+
+unsigned tg_svo_depth(const tg_svo *s) { return s->depth; }
+uint64_t tg_svo_voxels(const tg_svo *s) { return s->voxels; }
+uint64_t tg_svo_level_nodes(const tg_svo *s, unsigned d) {
+  return d < s->depth ? s->count[d] : 0;
+}
+uint64_t tg_svo_nodes(const tg_svo *s) {
+  uint64_t n = 0;
+  for (unsigned d = 0; d < s->depth; d++) n += s->count[d];
+  return n;
+}
+size_t tg_svo_bytes(const tg_svo *s) {
+  size_t b = sizeof *s;
+  for (unsigned d = 0; d < s->depth; d++)
+    b += s->count[d] * (1 + sizeof(uint64_t) + (d + 1 < s->depth ? sizeof(uint32_t) : 0));
+  return b;
+}
+
+int tg_svo_descriptor(const tg_svo *s, uint64_t code) {
+  if (!fmt_morton_valid(code)) return -1;
+  unsigned d = fmt_morton_depth(code);
+  if (d >= s->depth) return -1;
+  size_t lo = 0, hi = s->count[d];
+  while (lo < hi) {
+    size_t mid = lo + (hi - lo) / 2;
+    if (s->code[d][mid] < code) lo = mid + 1; else hi = mid;
+  }
+  if (lo == s->count[d] || s->code[d][lo] != code) return -1;
+  unsigned kind = d + 1 == s->depth ? 2u : 1u, desc = 0;
+  for (unsigned o = 0; o < 8; o++)
+    if (s->mask[d][lo] >> o & 1) desc |= kind << (2 * o);
+  return (int)desc;
+}
