@@ -17,6 +17,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "t.h"
 #include "tg.h"
@@ -257,8 +258,114 @@ static void test_tiles(void) {
     }
 }
 
+static uint8_t *slurp(const char *path, size_t *n) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  *n = (size_t)ftell(f);
+  fseek(f, 0, SEEK_SET);
+  uint8_t *b = malloc(*n ? *n : 1);
+  if (fread(b, 1, *n, f) != *n) { free(b); b = NULL; }
+  fclose(f);
+  return b;
+}
+
+/* 5. The renderer: for each assignment and unit count, the trace written
+** with 1 and with 2 threads (and small jobs, so they interleave) is the
+** same file, and every ray in it equals tg_trace_ray of the pixel that
+** tg_unit_pixel names (octant: that ray's reads of the unit). */
+static void test_render(void) {
+  unsigned D = 6;
+  uint64_t v[400];
+  size_t nv = 0;
+  for (uint32_t x = 8; x < 56; x += 3)
+    for (uint32_t y = 8; y < 56; y += 5) v[nv++] = fmt_morton_encode(x, y, 20 + (x * y) % 17, D);
+  qsort(v, nv, sizeof *v, cmp_u64);
+  tg_svo *s;
+  if (!T_EQ_INT(tg_svo_build(v, nv, D, &s), TG_OK)) return;
+  char dir[] = "/tmp/test_tg.XXXXXX";
+  if (!mkdtemp(dir)) return;
+  const int assigns[] = {FMT_ASSIGN_BLOCK, FMT_ASSIGN_INTERLEAVE, FMT_ASSIGN_OCTANT};
+  for (int ai = 0; ai < 3; ai++)
+    for (unsigned K = 1; K <= 4; K += 3) {
+      tg_config cfg;
+      memset(&cfg, 0, sizeof cfg);
+      cfg.width = 45;
+      cfg.height = 31;
+      cfg.tile = 4;
+      cfg.units = K;
+      cfg.assign = assigns[ai];
+      cfg.method.traversal = FMT_TRAV_ORDERED;
+      cfg.method.precision = FMT_PREC_DOUBLE;
+      cfg.place.size = 1.0;
+      double lo[3] = {0.1, 0.1, 0.1}, hi[3] = {0.9, 0.9, 0.9};
+      tg_camera_default(lo, hi, cfg.width, cfg.height, &cfg.camera);
+      cfg.batch = 37;
+      char path[2][300];
+      for (int t = 0; t < 2; t++) {
+        snprintf(path[t], sizeof path[t], "%s/r%d.trace", dir, t);
+        fmt_trace_header h;
+        fmt_trace_header_init(&h);
+        h.depth = D;
+        h.units = K;
+        fmt_trace_writer *w;
+        fmt_error e;
+        T_EQ_INT(fmt_tw_create(path[t], &h, NULL, &w, &e), FMT_OK);
+        cfg.threads = 1 + (unsigned)t;
+        tg_stats st;
+        fmt_status wst;
+        T_EQ_INT(tg_render(s, &cfg, w, NULL, NULL, NULL, &st, &wst), TG_OK);
+        T_EQ_U64(st.rays, 45 * 31);
+        T_EQ_INT(fmt_tw_close(w, &e), FMT_OK);
+        fmt_tw_free(w);
+      }
+      size_t n0, n1;
+      uint8_t *b0 = slurp(path[0], &n0), *b1 = slurp(path[1], &n1);
+      T_CHECK(b0 && b1 && n0 == n1 && !memcmp(b0, b1, n0));
+      free(b0);
+      free(b1);
+      /* Every ray of every unit against a direct cast. */
+      fmt_trace_reader *r;
+      fmt_error e;
+      if (!T_EQ_INT(fmt_tr_open(path[1], &r, &e), FMT_OK)) continue;
+      fmt_decoder *dec = fmt_decoder_create();
+      int bad = 0;
+      static uint64_t reads[100000], mine[100000];
+      for (unsigned u = 0; u < K; u++) {
+        T_EQ_U64(fmt_tr_unit_stats(r, u)->rays, tg_unit_rays(&cfg, u));
+        size_t first, count;
+        fmt_tr_unit_chunks(r, u, &first, &count);
+        for (size_t ci = first; ci < first + count; ci++) {
+          fmt_chunk c;
+          if (fmt_tr_decode(r, ci, dec, &c, &e)) { bad++; continue; }
+          for (uint32_t k = 0; k < c.ray_count; k++) {
+            unsigned px, py;
+            tg_unit_pixel(&cfg, u, c.first_ray + k, &px, &py);
+            tg_ray ray;
+            tg_camera_ray(&cfg.camera, &cfg.place, D, cfg.width, cfg.height, px, py, &ray);
+            size_t n, m = 0;
+            tg_hit h;
+            tg_trace_ray(s, &cfg.method, &ray, reads, 100000, &n, &h);
+            for (size_t q = 0; q < n; q++)
+              if (cfg.assign != FMT_ASSIGN_OCTANT || (reads[q] & 7) % K == u) mine[m++] = reads[q];
+            size_t got = c.ray_start[k + 1] - c.ray_start[k];
+            if (got != m || memcmp(mine, c.codes + c.ray_start[k], m * sizeof *mine)) bad++;
+          }
+        }
+      }
+      T_EQ_INT(bad, 0);
+      fmt_decoder_free(dec);
+      fmt_tr_free(r);
+      unlink(path[0]);
+      unlink(path[1]);
+    }
+  rmdir(dir);
+  tg_svo_free(s);
+}
+
 int main(void) {
   test_traversal();
   test_tiles();
+  test_render();
   return t_done();
 }
