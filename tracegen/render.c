@@ -284,7 +284,7 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
             jb->reads = p;
             jb->cap = cap;
           }
-          memcpy(jb->reads + jb->nreads, rd->c, rd->n * sizeof *rd->c);
+          if (rd->n) memcpy(jb->reads + jb->nreads, rd->c, rd->n * sizeof *rd->c);
           jb->nreads += rd->n;
         }
         if (fr) {
