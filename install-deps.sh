@@ -13,7 +13,7 @@ PKGS=(
   # libraries the C code links against
   libzstd-dev libxxhash-dev libyaml-dev libpng-dev libgmp-dev libmpfr-dev
   # C++ adapters: OpenVDB, CGAL, and OpenEXR's C API, assimp's C API
-  libopenvdb-dev libtbb-dev libboost-dev libblosc-dev libopenexr-dev libcgal-dev libassimp-dev
+  libopenvdb-dev libimath-dev libtbb-dev libboost-dev libblosc-dev libopenexr-dev libcgal-dev libassimp-dev
   # scene data packages
   libcgal-demo assimp-testmodels
   # reference renderer for the speed comparison, and the engines behind sweeps

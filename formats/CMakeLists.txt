@@ -24,3 +24,5 @@ endif()
 
 add_executable(traceinfo traceinfo.c)
 target_link_libraries(traceinfo PRIVATE octrace_fmt octrace_warnings)
+add_subdirectory(voxel)
+add_subdirectory(image)

@@ -38,3 +38,15 @@ add_test(NAME golden_trace
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/golden/run_golden.sh
           $<TARGET_FILE:traceinfo> ${CMAKE_CURRENT_SOURCE_DIR}/golden/trace)
 add_subdirectory(fuzz)
+
+# Numerical hard cases and the watertight test (needs the voxelizer).
+if(TARGET octrace_vox)
+  octrace_test(test_hardcases test_hardcases.c)
+  target_link_libraries(test_hardcases PRIVATE octrace_tg octrace_vox m)
+endif()
+
+# tracegen end to end (needs the voxelizer and the image writers).
+if(TARGET tracegen)
+  add_test(NAME tracegen_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_tracegen_cli.sh ${OCTRACE_BINDIR})
+  set_tests_properties(tracegen_cli PROPERTIES ENVIRONMENT OCTRACE_CACHE=${CMAKE_BINARY_DIR}/test-cache)
+endif()

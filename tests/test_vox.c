@@ -42,9 +42,9 @@
 static char tmpdir[256];
 
 static const char *tmp(const char *name) {
-  static char buf[4][512];
+  static char buf[64][512];   /* a ring: paths stay valid for 64 calls */
   static int k;
-  k = (k + 1) & 3;
+  k = (k + 1) & 63;
   snprintf(buf[k], sizeof buf[k], "%s/%s", tmpdir, name);
   return buf[k];
 }
@@ -274,6 +274,16 @@ static void test_hash(void) {
   T_EQ_U64(vox_hash_codes(NULL, 0), XXH64("", 0, 0));
   free(c);
   free(b);
+  /* The test vectors of scene_vdb.md section 5. */
+  T_EQ_U64(vox_hash_codes(NULL, 0), 0xef46db3751d8e999ull);
+  double pts[6] = {0.5, 0.5, 0.5, 1.5, 1.5, 1.5};
+  uint32_t tri[6] = {0, 0, 0, 1, 1, 1};
+  vox_scene *s = index_scene(pts, 2, tri, 2, 1, 0, 1);
+  if (s) {
+    T_EQ_U64(vox_scene_voxel_count(s), 2);
+    T_EQ_U64(vox_scene_hash(s), 0x5c7571ea586d7957ull);
+    vox_scene_free(s);
+  }
 }
 
 /* ---- 2. placement ---- */
@@ -350,13 +360,13 @@ static double rq(unsigned n) {
 }
 
 static void test_random_triangles(void) {
-  enum { NT = 3000 };
+  enum { NT = 4000 };
   const unsigned D = 4, N = 16;
   double *u = malloc(NT * 9 * sizeof *u);
   uint32_t *t = malloc(NT * 3 * sizeof *t);
   for (size_t i = 0; i < NT; i++) {
     double *v = u + 9 * i;
-    unsigned kind = (unsigned)t_randn(8);
+    unsigned kind = (unsigned)t_randn(10);
     for (int k = 0; k < 9; k++) v[k] = rq(N);
     switch (kind) {
     case 0: /* in an axis plane */
@@ -377,6 +387,23 @@ static void test_random_triangles(void) {
     case 5: /* small, near a lattice point */
       for (int k = 3; k < 9; k++) v[k] = fmin(N, fmax(0, v[k % 3] + ((double)t_randn(9) - 4) / 8));
       break;
+    case 6: /* in an axis plane, then nudged off the lattice by an ulp or
+            ** a hair: near-touching, where only the exact test can tell */
+    case 7: {
+      if (kind == 6) {
+        int ax = (int)t_randn(3);
+        v[3 + ax] = v[6 + ax] = v[ax];
+      }
+      for (int k = 0; k < 9; k++) {
+        unsigned h = (unsigned)t_randn(6);
+        if (h == 0) v[k] = nextafter(v[k], INFINITY);
+        else if (h == 1) v[k] = nextafter(v[k], -INFINITY);
+        else if (h == 2) v[k] += 0x1p-42;
+        else if (h == 3) v[k] -= 0x1p-42;
+        v[k] = fmin(N, fmax(0, v[k]));
+      }
+      break;
+    }
     default: /* general, unsnapped */
       for (int k = 0; k < 9; k++) v[k] = (double)t_rand64() / 18446744073709551616.0 * N;
       break;
@@ -384,7 +411,7 @@ static void test_random_triangles(void) {
     for (int k = 0; k < 3; k++) t[3 * i + (size_t)k] = (uint32_t)(3 * i + (size_t)k);
   }
   check_surface_index(u, 3 * NT, t, NT, D, "random triangles");
-  for (size_t i = 0; i < 400; i++) {
+  for (size_t i = 0; i < 600; i++) {
     char what[64];
     snprintf(what, sizeof what, "random triangle %zu", i);
     check_surface_index(u, 3 * NT, t + 3 * i, 1, D, what);

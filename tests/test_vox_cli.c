@@ -31,9 +31,9 @@ static char tmpdir[256];
 static char errtext[4096];
 
 static const char *tmp(const char *name) {
-  static char buf[4][512];
+  static char buf[64][512];   /* a ring: paths stay valid for 64 calls */
   static int k;
-  k = (k + 1) & 3;
+  k = (k + 1) & 63;
   snprintf(buf[k], sizeof buf[k], "%s/%s", tmpdir, name);
   return buf[k];
 }

@@ -159,11 +159,31 @@ size_t tg_max_reads(const tg_svo *s, const tg_method *m) {
   return n;
 }
 
+/* The traversal table: one function per (traversal, precision), NULL
+** where not implemented yet. */
+typedef tg_status (*trav_fn)(const tg_svo *, const tg_ray *, tg_reads *, tg_hit *);
+static const trav_fn TRAVERSALS[4][4] = {
+  [FMT_TRAV_ORDERED] = {
+    [FMT_PREC_FLOAT] = tg_trav_ordered_float,
+    [FMT_PREC_DOUBLE] = tg_trav_ordered_double,
+    [FMT_PREC_FIXED] = tg_trav_ordered_fixed,
+    [FMT_PREC_EXACT] = tg_trav_ordered_exact,
+  },
+};
+
+static trav_fn find_traversal(const tg_method *m) {
+  if (m->traversal < 0 || m->traversal > FMT_TRAV_SHORTSTACK || m->precision < 0 ||
+      m->precision > FMT_PREC_EXACT)
+    return NULL;
+  return TRAVERSALS[m->traversal][m->precision];
+}
+
+int tg_method_supported(const tg_method *m) { return find_traversal(m) != NULL; }
+
 static tg_status trace_one(const tg_svo *s, const tg_method *m, const tg_ray *r, tg_reads *rd,
                            tg_hit *hit) {
-  if (m->traversal == FMT_TRAV_ORDERED && m->precision == FMT_PREC_DOUBLE)
-    return tg_trav_ordered_double(s, r, rd, hit);
-  return TG_E_ARG;
+  trav_fn f = find_traversal(m);
+  return f ? f(s, r, rd, hit) : TG_E_ARG;
 }
 
 tg_status tg_trace_ray(const tg_svo *s, const tg_method *m, const tg_ray *r, uint64_t *reads,
@@ -448,8 +468,7 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
       cfg->units > FMT_MAX_UNITS || cfg->assign < 0 || cfg->assign > FMT_ASSIGN_OCTANT ||
       !(cfg->place.size > 0) || tg_camera_check(&cfg->camera, &what))
     return TG_E_ARG;
-  if (cfg->method.traversal != FMT_TRAV_ORDERED || cfg->method.precision != FMT_PREC_DOUBLE)
-    return TG_E_ARG;
+  if (!find_traversal(&cfg->method)) return TG_E_ARG;
   double t0 = now();
   render R;
   memset(&R, 0, sizeof R);

@@ -97,13 +97,15 @@ typedef struct tg_hit {
 } tg_hit;
 
 /* Traversal as in the trace header (fmt_traversal) and precision
-** (fmt_precision).  This build implements FMT_TRAV_ORDERED with
-** FMT_PREC_DOUBLE; the others return TG_E_ARG. */
+** (fmt_precision).  This build implements FMT_TRAV_ORDERED in every
+** precision; tg_method_supported() tells, and the others return TG_E_ARG. */
 typedef struct tg_method {
   int traversal;          /* fmt_traversal */
   int precision;          /* fmt_precision */
   unsigned stack;         /* entries for FMT_TRAV_SHORTSTACK */
 } tg_method;
+
+int tg_method_supported(const tg_method *m);
 
 /* Longest read list any ray can produce for traversal `m` at depth D; a
 ** read buffer of this many codes never overflows. */

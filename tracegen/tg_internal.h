@@ -26,8 +26,11 @@ typedef struct tg_reads {
   int fixed;              /* 1: cap is the caller's and may not grow */
 } tg_reads;
 
-/* The ordered traversal in double precision (trav_ordered.c). */
+/* The ordered traversal in each precision (trav_ordered.c, trav_exact.c). */
 tg_status tg_trav_ordered_double(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_ordered_float(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_ordered_fixed(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_ordered_exact(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
 
 /* A camera prepared for many rays (camera.c). */
 typedef struct tg_cam {

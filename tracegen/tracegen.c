@@ -228,9 +228,7 @@ int main(int argc, char **argv) {
       usage(stdout);
       return 0;
     } else if (a[0] == '-') {
-      bad_arg("unknown option '%s'", a);
-      usage(stderr);
-      return 2;
+      return bad_arg("unknown option '%s' (see --help)", a);
     } else if (scene_path) {
       return bad_arg("more than one scene ('%s' and '%s')", scene_path, a);
     } else {
@@ -243,10 +241,25 @@ int main(int argc, char **argv) {
   if ((have_eye || have_target || have_up) && !(have_eye && have_target && have_up))
     return bad_arg("--eye, --target and --up go together");
   if (heat && !png) return bad_arg("--heat needs --preview");
-  if (cfg.method.traversal != FMT_TRAV_ORDERED || cfg.method.precision != FMT_PREC_DOUBLE)
-    return bad_arg("traversal %s with precision %s is not implemented yet (only ordered with double)",
+  if (!tg_method_supported(&cfg.method))
+    return bad_arg("traversal %s with precision %s is not implemented yet (ordered is)",
                    cfg.method.traversal == FMT_TRAV_SHORTSTACK ? "shortstack" : TRAVERSAL[cfg.method.traversal],
                    PRECISION[cfg.method.precision]);
+
+  /* Probe the image destinations now, so that a bad path fails before the
+  ** render rather than after the trace is written. */
+  const char *probe[2] = {exr, png};
+  for (int k = 0; k < 2; k++) {
+    if (!probe[k]) continue;
+    fmt_afile *af;
+    fmt_error pe;
+    char pm[256];
+    if (fmt_afile_open(probe[k], &af, &pe)) {
+      fprintf(stderr, "%s: %s: %s\n", argv0, probe[k], fmt_error_format(&pe, pm, sizeof pm));
+      return 1;
+    }
+    fmt_afile_free(af); /* never committed: leaves nothing */
+  }
 
   /* 2. The scene and its SVO. */
   vox_scene *scene;
@@ -403,14 +416,14 @@ int main(int argc, char **argv) {
     snprintf(m.precision, sizeof m.precision, "%s", PRECISION[cfg.method.precision]);
     img_error ie;
     if (exr && img_exr_write(exr, frame, &m, &ie)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, exr, img_strerror(ie.status));
+      fprintf(stderr, "%s: %s: %s\n", argv0, exr, img_error_format(&ie, msg, sizeof msg));
       rc = 1;
     }
     img_png_opts po;
     img_png_opts_default(&po);
     if (heat) po.mode = IMG_PNG_HEAT;
     if (png && !rc && img_png_write(png, frame, &m, &po, &ie)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, png, img_strerror(ie.status));
+      fprintf(stderr, "%s: %s: %s\n", argv0, png, img_error_format(&ie, msg, sizeof msg));
       rc = 1;
     }
     img_frame_free(frame);

@@ -11,18 +11,21 @@
 #
 # OpenVDB's own FindOpenVDB.cmake wants boost_iostreams, which Debian does
 # not pull in with libopenvdb-dev, so the library and header are found
-# directly; libopenvdb.so carries its own dependencies, the headers only
-# need TBB (Imath's half is header-only for what they use).
+# directly (Imath's CMake config references a Python module Debian does
+# not install, so Imath is found directly too).  The headers need TBB, and
+# Imath for half-float code that some grid types instantiate.
 
 find_package(CGAL REQUIRED)
 find_package(TBB REQUIRED)
 pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 find_library(OCTRACE_OPENVDB_LIBRARY openvdb REQUIRED)
 find_path(OCTRACE_OPENVDB_INCLUDE openvdb/openvdb.h REQUIRED)
+find_library(OCTRACE_IMATH_LIBRARY NAMES Imath-3_1 Imath REQUIRED)
 
 add_library(octrace_openvdb INTERFACE)
 target_include_directories(octrace_openvdb SYSTEM INTERFACE ${OCTRACE_OPENVDB_INCLUDE})
-target_link_libraries(octrace_openvdb INTERFACE ${OCTRACE_OPENVDB_LIBRARY} TBB::tbb)
+target_link_libraries(octrace_openvdb INTERFACE ${OCTRACE_OPENVDB_LIBRARY} TBB::tbb
+  ${OCTRACE_IMATH_LIBRARY})
 
 add_library(octrace_vox STATIC
   vox_util.c
@@ -75,3 +78,8 @@ set_target_properties(test_vox_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_B
 add_dependencies(test_vox_cli voxelize)
 add_test(NAME test_vox_cli COMMAND test_vox_cli)
 set_tests_properties(test_vox_cli PROPERTIES ENVIRONMENT "${OCTRACE_VOX_TESTENV}")
+
+# Benchmark (not a test): fast path against the plain exact loop, same run.
+add_executable(bench_vox ${OCTRACE_VOX_TESTDIR}/bench/bench_vox.c)
+target_link_libraries(bench_vox PRIVATE octrace_vox octrace_warnings m)
+set_target_properties(bench_vox PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

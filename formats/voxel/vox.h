@@ -215,9 +215,11 @@ void vox_scene_free(vox_scene *s);
 ** is renamed over path only when complete. */
 vox_status vox_scene_write(const vox_scene *s, const char *path, vox_error *err);
 
-/* Read and validate a scene file: grid "voxels" of type BoolGrid, metadata
-** present with the right types, depth in 1..21, every active voxel inside
-** [0, 2^D)^3, voxel count and recomputed hash equal to the stored ones. */
+/* Read and validate a scene file (scene_vdb.md section 8): container not
+** truncated, grid "voxels" of type BoolGrid, metadata present with the
+** right types, depth in 1..21, every active voxel inside [0, 2^D)^3,
+** transform matching the root placement, voxel count and recomputed hash
+** equal to the stored ones. */
 vox_status vox_scene_open(const char *path, vox_scene **out, vox_error *err);
 
 unsigned vox_scene_depth(const vox_scene *s);

@@ -16,9 +16,10 @@
 **      destination unless the whole file was written and synced.
 **
 ** Reading (vox_scene_open) checks that the file can be opened (so that a
-** missing file reports its errno), lets vox_vdb_decode check structure,
-** then recomputes the voxel count and hash and compares them with the
-** stored ones.
+** missing file reports its errno) and that its OpenVDB container is not
+** truncated (precheck), lets vox_vdb_decode check structure, then
+** recomputes the voxel count and hash and compares them with the stored
+** ones.
 */
 #include <assert.h>
 #include <errno.h>
@@ -27,6 +28,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <xxhash.h>
@@ -346,11 +348,99 @@ vox_status vox_scene_write(const vox_scene *s, const char *path, vox_error *err)
   return st;
 }
 
+/*
+** Container pre-check of a file about to be read, so that a truncated file
+** is reported as such before OpenVDB, which trusts the sizes it reads and
+** may try to allocate whatever a cut-off field says, sees it.  It walks the
+** OpenVDB header (section 2 layout above; all integers little-endian):
+**   1. magic, format version (>= 222 for the layout below), library
+**      version, has-grid-offsets flag, UUID;
+**   2. the file metadata: int32 count, then per entry name and type
+**      strings (uint32 length + bytes) and a uint32-sized value;
+**   3. int32 grid count, then per grid its descriptor: unique name, type
+**      and instance-parent strings, then int64 grid, block and end
+**      offsets; with grid offsets the next descriptor starts at the end
+**      offset.
+** Every length and offset is checked against the file size.  Files written
+** without grid offsets (io::Stream) are only checked up to step 2.
+*/
+static vox_status truncated(vox_error *err, const char *what, uint64_t pos,
+                            uint64_t size) {
+  return vox_fail(err, VOX_E_FORMAT, "truncated OpenVDB file (%s at byte %llu, file has %llu)",
+                  what, (unsigned long long)pos, (unsigned long long)size);
+}
+
+static vox_status precheck(int fd, vox_error *err) {
+  struct stat sb;
+  if (fstat(fd, &sb) != 0) return vox_fail_errno(err, errno, "stat");
+  uint64_t size = (uint64_t)sb.st_size, pos = 0;
+  unsigned char b[64];
+  /* Read n (<= sizeof b) bytes at pos, or fail as truncated. */
+#define NEED(n, what)                                                          \
+  do {                                                                         \
+    if ((uint64_t)(n) > size - pos ||                                          \
+        pread(fd, b, (size_t)(n), (off_t)pos) != (ssize_t)(n))                 \
+      return truncated(err, what, pos, size);                                  \
+  } while (0)
+  /* Skip a uint32 length-prefixed field. */
+#define SKIP_FIELD(what)                                                       \
+  do {                                                                         \
+    NEED(4, what);                                                             \
+    pos += 4;                                                                  \
+    if ((uint64_t)U32(b) > size - pos) return truncated(err, what, pos, size); \
+    pos += U32(b);                                                             \
+  } while (0)
+#define U32(p) ((uint32_t)(p)[0] | (uint32_t)(p)[1] << 8 | (uint32_t)(p)[2] << 16 | \
+                (uint32_t)(p)[3] << 24)
+  static const unsigned char magic[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
+  /* 1. */
+  NEED(VDB_UUID_OFFSET + VDB_UUID_LEN, "header");
+  if (memcmp(b, magic, 8) != 0)
+    return vox_fail(err, VOX_E_VDB, "not an OpenVDB file (bad magic number)");
+  uint32_t version = U32(b + 8);
+  int offsets = b[20] != 0;
+  if (version < 222) return VOX_OK;   /* older layouts: leave them to OpenVDB */
+  pos = VDB_UUID_OFFSET + VDB_UUID_LEN;
+  /* 2. */
+  NEED(4, "metadata count");
+  uint32_t nmeta = U32(b);
+  pos += 4;
+  for (uint32_t i = 0; i < nmeta; i++)
+    for (int k = 0; k < 3; k++) SKIP_FIELD("file metadata");   /* name, type, value */
+  /* 3. */
+  NEED(4, "grid count");
+  uint32_t ngrids = U32(b);
+  pos += 4;
+  if (!offsets) return VOX_OK;
+  for (uint32_t g = 0; g < ngrids; g++) {
+    for (int k = 0; k < 3; k++) SKIP_FIELD("grid descriptor");  /* name, type, parent */
+    NEED(24, "grid descriptor");
+    uint64_t off[3];
+    for (int k = 0; k < 3; k++) {
+      off[k] = 0;
+      for (int j = 7; j >= 0; j--) off[k] = off[k] << 8 | b[8 * k + j];
+    }
+    if (off[0] < pos + 24 || off[1] < off[0] || off[2] < off[1])
+      return vox_fail(err, VOX_E_FORMAT, "corrupt OpenVDB grid descriptor %u", (unsigned)g);
+    if (off[2] > size)
+      return vox_fail(err, VOX_E_FORMAT, "truncated OpenVDB file (grid %u ends at byte "
+                      "%llu, file has %llu)", (unsigned)g, (unsigned long long)off[2],
+                      (unsigned long long)size);
+    pos = off[2];
+  }
+#undef NEED
+#undef SKIP_FIELD
+#undef U32
+  return VOX_OK;
+}
+
 vox_status vox_scene_open(const char *path, vox_scene **out, vox_error *err) {
   *out = NULL;
   int fd = open(path, O_RDONLY | O_CLOEXEC);
   if (fd < 0) return vox_fail_errno(err, errno, "open");
+  vox_status pst = precheck(fd, err);
   close(fd);
+  if (pst) return pst;
   vox_scene *s = vox_scene_alloc();
   if (!s) return vox_fail(err, VOX_E_NOMEM, "scene");
   uint64_t count = 0, hash = 0;

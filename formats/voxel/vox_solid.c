@@ -32,11 +32,12 @@
 **   2. For each triangle and each scanline through its projected bbox,
 **      test the perturbed crossing.  The crossing point X lies on the
 **      triangle, hence inside the closed box of a surface voxel of that
-**      scanline, hence inside exactly one cluster's span.  Find it from an
-**      approximate x, then confirm exactly: X is right of the centre p of
-**      the voxel just before the cluster and left of the one just after
+**      scanline, hence inside exactly one cluster's span.  Find it by a
+**      binary search over the scanline's clusters, comparing X with the
+**      centre p of the voxel just before each cluster by an exact test
 **      (orient3d(a, b, c, p) * s < 0 means X > p_x; it is never 0 because
-**      such a p is not in any surface voxel).  Flip that cluster's parity.
+**      such a p is in no surface voxel).  No floating-point estimate of X
+**      is used at all.  Flip that cluster's parity.
 **   3. For each scanline, a run is inside when the parity of the clusters
 **      to its right is odd.  The run before the first cluster has the
 **      parity of all crossings: odd means the mesh is not closed there; it
@@ -212,19 +213,11 @@ static vox_status solid_triangle(solid_worker *w, const double *a,
   int32_t N = (int32_t)1 << D;
   double ylo = fmin(a[1], fmin(b[1], c[1])), yhi = fmax(a[1], fmax(b[1], c[1]));
   double zlo = fmin(a[2], fmin(b[2], c[2])), zhi = fmax(a[2], fmax(b[2], c[2]));
-  double xlo = fmin(a[0], fmin(b[0], c[0])), xhi = fmax(a[0], fmax(b[0], c[0]));
   double j0d = ceil(ylo - 0.5), j1d = floor(yhi - 0.5);
   double k0d = ceil(zlo - 0.5), k1d = floor(zhi - 0.5);
   int32_t j0 = j0d < 0 ? 0 : (int32_t)j0d, j1 = j1d > N - 1 ? N - 1 : (int32_t)j1d;
   int32_t k0 = k0d < 0 ? 0 : (int32_t)k0d, k1 = k1d > N - 1 ? N - 1 : (int32_t)k1d;
   if (j0 > j1 || k0 > k1) return VOX_OK;
-
-  /* Plane for the approximate crossing x (only a starting guess). */
-  double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-  double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-  double nx = e1[1] * e2[2] - e1[2] * e2[1];
-  double ny = e1[2] * e2[0] - e1[0] * e2[2];
-  double nz = e1[0] * e2[1] - e1[1] * e2[0];
 
   for (int32_t k = k0; k <= k1; k++) {
     double zc = k + 0.5;
@@ -237,34 +230,22 @@ static vox_status solid_triangle(solid_worker *w, const double *a,
       if (li == (size_t)-1) return VOX_E_INTERNAL;
       size_t f = sl->first[li], l = sl->first[li + 1];
 
-      double t = a[0] - (ny * (yc - a[1]) + nz * (zc - a[2])) / nx;
-      if (!(t >= xlo)) t = isfinite(t) ? xlo : 0.5 * (xlo + xhi);
-      if (t > xhi) t = xhi;
-      /* First cluster whose span [start, end + 1] reaches t. */
-      size_t lo = f, hi = l;
+      /* Binary search, with exact tests, for the last cluster g whose left
+      ** probe (centre of the voxel before it) lies left of X; the first
+      ** cluster's always does.  Probes grow with g, and X > probe holds
+      ** exactly for the clusters up to X's own. */
+      int bad = 0;
+      size_t lo = f + 1, hi = l;
       while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
-        if (sl->end[mid] + 1.0 < t) lo = mid + 1;
+        if (crossing_right_of(a, b, c, s, sl->start[mid] - 0.5, yc, zc, &bad)) lo = mid + 1;
         else hi = mid;
       }
-      size_t g = lo < l ? lo : l - 1;
-      int bad = 0;
-      for (size_t steps = 0;; steps++) {
-        if (steps > l - f) return VOX_E_INTERNAL;
-        if (sl->start[g] > 0 &&
-            !crossing_right_of(a, b, c, s, sl->start[g] - 0.5, yc, zc, &bad)) {
-          if (g == f) return VOX_E_INTERNAL;
-          g--;
-          continue;
-        }
-        if (sl->end[g] < (uint32_t)N - 1 &&
-            crossing_right_of(a, b, c, s, sl->end[g] + 1.5, yc, zc, &bad)) {
-          if (g + 1 >= l) return VOX_E_INTERNAL;
-          g++;
-          continue;
-        }
-        break;
-      }
+      size_t g = lo - 1;
+      /* Invariant check: X is left of the probe after the cluster. */
+      if (sl->end[g] < (uint32_t)N - 1 &&
+          crossing_right_of(a, b, c, s, sl->end[g] + 1.5, yc, zc, &bad))
+        return VOX_E_INTERNAL;
       if (bad) return VOX_E_INTERNAL;
       w->parity[g] ^= 1;
     }

@@ -3,10 +3,12 @@
 **
 ** A voxel is set exactly when its closed box meets a closed triangle of
 ** the mesh (coordinates already in index space, as doubles).  "Exactly"
-** means the decision is made for the real numbers the doubles denote, by
-** CGAL's exact predicates (vox_cgal.h); no tolerance is involved, so a
-** triangle lying in a voxel face sets the voxels on both sides of it,
-** always, and results never depend on evaluation order or thread count.
+** means the decision is right for the real numbers the doubles denote:
+** either a floating-point filter whose error bound proves the answer
+** decides, or CGAL's exact predicates (vox_cgal.h) do.  No tolerance is
+** involved, so a triangle lying in a voxel face sets the voxels on both
+** sides of it, always, and results never depend on evaluation order or
+** thread count.
 **
 ** Per triangle abc the work is:
 **
@@ -51,7 +53,7 @@
 
 /* Error margin of the floating-point filter (step 3), as a fraction of
 ** the scale of the tested quantity (E^2 W on the normal axis, E W on the
-** edge axes, see tri_filter).  Default 2^-40, 64 times the worst rounding
+** edge axes, see tri_filter).  Default 2^-40, over 100 times the worst rounding
 ** error.  Larger values only send more voxels to the exact test; smaller
 ** ones are unsafe. */
 #define FILTER_SLACK 0x1p-40
@@ -101,8 +103,13 @@ static inline int lex_less(const double *p, const double *q) {
 **
 ** All quantities are computed relative to vertex a, so every coordinate is
 ** bounded by W = E + M + 2 (E: largest edge component, M: bbox extent).
-** The computed projections are within about 2^-46 E^2 W (normal) and
-** 2^-46 E W (edges) of the exact ones; FILTER_SLACK is 64 times that.  On
+** Error bound (u = 2^-53, first order): the computed normal is within
+** 8uE^2 of the exact one per component, so the computed |n.(q-a)| - r_n
+** is within 80uE^2W of the exact value; an edge axis is computed with
+** relative error u (edges come straight from the input), so its computed
+** gap is within 44uEW.  FILTER_SLACK = 2^-40 is over 100 times these.
+** Triangles so small that these quantities could underflow (E < 2^-400)
+** skip the filter and go to the exact test.  On
 ** each axis the filter then says "separated" (gap > slack: the exact test
 ** must say no), "overlapping" (gap < -slack) or "unsure".  The voxel is
 ** rejected if some axis is separated, accepted without the exact test if
@@ -110,6 +117,7 @@ static inline int lex_less(const double *p, const double *q) {
 ** sent to the exact test otherwise.
 */
 typedef struct tri_filter {
+  int off;                     /* 1: filter disabled, every voxel unsure */
   double n[3];                 /* normal (b - a) x (c - a), computed */
   double rn;                   /* box radius along n */
   double limit;                /* plane-range bound rn + slack (loop bounds) */
@@ -146,6 +154,7 @@ static void filter_init(tri_filter *f, const double *a, const double *b,
     M = fmax(M, hi[d] - lo[d]);
   }
   double W = Em + M + 2;
+  f->off = Em < 0x1p-400;
   f->sn = FILTER_SLACK * Em * Em * W;
   f->se = FILTER_SLACK * Em * W;
   f->limit = f->rn + f->sn;
@@ -173,6 +182,7 @@ static void filter_init(tri_filter *f, const double *a, const double *b,
 static inline int filter_test(const tri_filter *f, const double *a, const int32_t *q) {
   double qr[3] = {q[0] + 0.5 - a[0], q[1] + 0.5 - a[1], q[2] + 0.5 - a[2]};
   int sure = 1;
+  if (f->off) return 0;
   double dist = fabs(f->n[0] * qr[0] + f->n[1] * qr[1] + f->n[2] * qr[2]);
   double gap = dist - f->rn;
   if (gap > f->sn) return -1;

@@ -118,12 +118,17 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
     uint32_t bx, by, bz;
     fmt_morton_decode(b.key, &bx, &by, &bz);
     openvdb::Coord origin((int32_t)(bx << lb), (int32_t)(by << lb), (int32_t)(bz << lb));
-    auto *leaf = new openvdb::BoolTree::LeafNodeType(origin, false, false);
-    for (unsigned w = 0; w < 8; w++)
-      for (uint64_t m = b.m[w]; m; m &= m - 1) {
-        unsigned pos = vox_unlocal[w << 6 | (unsigned)__builtin_ctzll(m)];
-        leaf->setValueOn((pos & 7) << 6 | (pos >> 3 & 7) << 3 | pos >> 6, true);
-      }
+    /* A full brick (common in solid scenes) is a full leaf. */
+    uint64_t all = ~0ull;
+    for (unsigned w = 0; w < 8; w++) all &= b.m[w];
+    const bool full = lb == 3 && all == ~0ull;
+    auto *leaf = new openvdb::BoolTree::LeafNodeType(origin, full, full);
+    if (!full)
+      for (unsigned w = 0; w < 8; w++)
+        for (uint64_t m = b.m[w]; m; m &= m - 1) {
+          unsigned pos = vox_unlocal[w << 6 | (unsigned)__builtin_ctzll(m)];
+          leaf->setValueOn((pos & 7) << 6 | (pos >> 3 & 7) << 3 | pos >> 6, true);
+        }
     tree.addLeaf(leaf);
   }
 
@@ -246,6 +251,10 @@ vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *has
                                                (uint32_t)o.z() >> 3, D - 3));
       if (!b) return vox_fail(err, VOX_E_NOMEM, "brick table");
     }
+    if (lb == 3 && mask.isOn()) {   /* full leaf: full brick */
+      for (unsigned w = 0; w < 8; w++) b->m[w] = ~0ull;
+      continue;
+    }
     for (auto v = mask.beginOn(); v; ++v) {
       unsigned off = v.pos();
       unsigned x = off >> 6, y = off >> 3 & 7, z = off & 7;
@@ -345,7 +354,7 @@ extern "C" vox_status vox_vdb_decode(const char *path, vox_scene *s, uint64_t *c
     return decode(path, s, count, hash, err);
   } catch (const std::bad_alloc &) {
     vox_bset_clear(&s->set);
-    return vox_fail(err, VOX_E_NOMEM, "reading the grid");
+    return vox_fail(err, VOX_E_NOMEM, "reading the grid (or a corrupt size field)");
   } catch (const std::exception &e) {
     vox_bset_clear(&s->set);
     return fail_exc(err, "reading", e.what());

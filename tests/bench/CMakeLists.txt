@@ -21,3 +21,9 @@ add_test(NAME bench_trace_smoke COMMAND bench_trace --smoke)
 add_executable(trace_demo trace_demo.c)
 target_link_libraries(trace_demo PRIVATE octrace_synth octrace_fmt octrace_warnings)
 add_test(NAME trace_demo_small COMMAND trace_demo -d 7 --res 96x64 -o ${CMAKE_CURRENT_BINARY_DIR}/demo_small.trace)
+
+# What accuracy costs in time (needs the voxelizer for the bunny).
+if(TARGET octrace_vox)
+  add_executable(bench_accuracy bench_accuracy.c)
+  target_link_libraries(bench_accuracy PRIVATE octrace_tg octrace_vox octrace_fmt octrace_warnings m)
+endif()

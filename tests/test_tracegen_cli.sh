@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# test_tracegen_cli.sh BINDIR: tracegen end to end on a real scene, and its
+# handling of bad input.
+#   - the bunny at depth 6: trace, EXR and PNG are written; traceinfo
+#     verifies the trace and its header says what the command line asked;
+#   - 1 and 2 threads give byte-identical traces (and with 3 units);
+#   - every bad command line exits 2, every bad file exits 1, each with one
+#     line on stderr naming the problem, and none leaves an output file.
+set -u
+bin=$1
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+pass=0 fail=0
+ok() { pass=$((pass + 1)); }
+ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
+check() { if eval "$2"; then ok; else ko "$1"; fi; }
+
+"$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
+"$bin/tracegen" "$tmp/b.vdb" --res 96x64 --tile 4 --units 3 --assign interleave --threads 1 --quiet \
+  -o "$tmp/t1.trace" --image "$tmp/i.exr" --preview "$tmp/p.png" >"$tmp/out" 2>"$tmp/err"
+check "tracegen runs" '[ $? -eq 0 ]'
+check "trace written" '[ -s "$tmp/t1.trace" ]'
+check "exr written" '[ -s "$tmp/i.exr" ]'
+check "png written" '[ -s "$tmp/p.png" ]'
+"$bin/traceinfo" "$tmp/t1.trace" >"$tmp/info" 2>&1
+check "traceinfo verifies" 'grep -q "^verified: yes$" "$tmp/info"'
+check "header resolution" 'grep -q "^resolution: 96x64$" "$tmp/info"'
+check "header units" 'grep -q "^units: 3$" "$tmp/info"'
+check "header assign" 'grep -q "^assign: interleave$" "$tmp/info"'
+check "header scene" 'grep -q "^scene: bunny$" "$tmp/info"'
+check "header depth" 'grep -q "^depth: 6$" "$tmp/info"'
+check "all rays" 'grep -q "^rays: 6144$" "$tmp/info"'
+"$bin/tracegen" "$tmp/b.vdb" --res 96x64 --tile 4 --units 3 --assign interleave --threads 2 --quiet \
+  -o "$tmp/t2.trace" >/dev/null 2>&1
+check "threads do not change the trace" 'cmp -s "$tmp/t1.trace" "$tmp/t2.trace"'
+
+# Bad command lines: exit 2, one line, no output file.
+bad_cli() {
+  local want=$1; shift
+  rm -f "$tmp/o.trace"
+  "$bin/tracegen" "$@" -o "$tmp/o.trace" >/dev/null 2>"$tmp/err"; local rc=$?
+  check "exit $want for: $*" "[ $rc -eq $want ]"
+  check "one line for: $*" '[ "$(wc -l <"$tmp/err")" -eq 1 ]'
+  check "no output for: $*" '[ ! -e "$tmp/o.trace" ]'
+}
+bad_cli 2 "$tmp/b.vdb" --res 0x10
+bad_cli 2 "$tmp/b.vdb" --res 640
+bad_cli 2 "$tmp/b.vdb" --tile -2
+bad_cli 2 "$tmp/b.vdb" --units 70000
+bad_cli 2 "$tmp/b.vdb" --assign diagonal
+bad_cli 2 "$tmp/b.vdb" --traversal sideways
+bad_cli 2 "$tmp/b.vdb" --precision quad
+bad_cli 2 "$tmp/b.vdb" --fov 200
+bad_cli 2 "$tmp/b.vdb" --eye 1,2
+bad_cli 2 "$tmp/b.vdb" --eye 0,0,5
+bad_cli 2 "$tmp/b.vdb" --bogus
+bad_cli 2 "$tmp/b.vdb" --eye 0,0,5 --target 0,0,5 --up 0,1,0
+# Bad files: exit 1.
+bad_cli 1 "$tmp/missing.vdb"
+printf 'not a vdb' >"$tmp/junk.vdb"
+bad_cli 1 "$tmp/junk.vdb"
+head -c 1000 "$tmp/b.vdb" >"$tmp/cut.vdb"
+bad_cli 1 "$tmp/cut.vdb"
+rm -f "$tmp/o.trace"
+"$bin/tracegen" "$tmp/b.vdb" --res 32x32 --quiet -o "$tmp/o.trace" --image "$tmp/nodir/i.exr" >/dev/null 2>"$tmp/err"
+check "bad image dir exits 1" '[ $? -eq 1 ]'
+check "bad image dir leaves no trace" '[ ! -e "$tmp/o.trace" ]'
+check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -e "^b.vdb$" -e "^t[12].trace$" -e "^i.exr$" -e "^p.png$" -e "^out$" -e "^err$" -e "^info$" -e "^junk.vdb$" -e "^cut.vdb$")" ]'
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
