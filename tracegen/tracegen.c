@@ -261,29 +261,33 @@ int main(int argc, char **argv) {
     fmt_afile_free(af); /* never committed: leaves nothing */
   }
 
-  /* 2. The scene and its SVO. */
-  vox_scene *scene;
+  /* 2. The scene and its SVO.  From here on every exit goes through
+  ** `done`, which frees what was made. */
+  vox_scene *scene = NULL;
+  tg_svo *svo = NULL;
+  fmt_trace_writer *w = NULL;
+  img_frame *frame = NULL;
+  int rc = 1;
   vox_error ve;
   char msg[512];
   if (vox_scene_open(scene_path, &scene, &ve)) {
     fprintf(stderr, "%s: %s: %s\n", argv0, scene_path, vox_error_format(&ve, msg, sizeof msg));
-    return 1;
+    goto done;
   }
   unsigned D = vox_scene_depth(scene);
   uint64_t *codes;
   size_t ncodes;
   if (vox_scene_codes(scene, &codes, &ncodes)) {
     fprintf(stderr, "%s: %s: out of memory reading the voxels\n", argv0, scene_path);
-    return 1;
+    goto done;
   }
   double tb = now();
-  tg_svo *svo;
   tg_status ts = tg_svo_build(codes, ncodes, D, &svo);
   double build_s = now() - tb;
   free(codes);
   if (ts) {
     fprintf(stderr, "%s: %s: building the octree: %s\n", argv0, scene_path, tg_strerror(ts));
-    return 1;
+    goto done;
   }
   vox_scene_root(scene, cfg.place.origin, &cfg.place.size);
 
@@ -305,7 +309,10 @@ int main(int argc, char **argv) {
     cam.fov = ortho;
   }
   const char *what;
-  if (tg_camera_check(&cam, &what)) return bad_arg("camera: %s", what);
+  if (tg_camera_check(&cam, &what)) {
+    rc = bad_arg("camera: %s", what);
+    goto done;
+  }
   cfg.camera = cam;
 
   /* Scene name: the catalogue name, or the file name without .vdb. */
@@ -318,7 +325,6 @@ int main(int argc, char **argv) {
   if (dot && dot != scene_name) *dot = 0;
 
   /* 4. The trace writer. */
-  fmt_trace_writer *w = NULL;
   fmt_error fe;
   if (out) {
     fmt_trace_header h;
@@ -348,7 +354,7 @@ int main(int argc, char **argv) {
     if (zlevel) o.zstd_level = zlevel;
     if (fmt_tw_create(out, &h, &o, &w, &fe)) {
       fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_error_format(&fe, msg, sizeof msg));
-      return 1;
+      goto done;
     }
     const char *s = vox_scene_source_file(scene);
     if (s && *s) fmt_tw_meta(w, "scene.source", s);
@@ -356,14 +362,12 @@ int main(int argc, char **argv) {
   }
 
   /* 5. The frame. */
-  img_frame *frame = NULL;
   tg_frame tf;
   memset(&tf, 0, sizeof tf);
   if (exr || png) {
     if (img_frame_create(cfg.width, cfg.height, &frame)) {
       fprintf(stderr, "%s: out of memory for a %ux%u frame\n", argv0, cfg.width, cfg.height);
-      fmt_tw_free(w);
-      return 1;
+      goto done;
     }
     tf.z = frame->z;
     tf.hit_x = frame->hit_x;
@@ -386,20 +390,15 @@ int main(int argc, char **argv) {
   if (ts) {
     if (ts == TG_E_TRACE) fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_strerror(wst));
     else fprintf(stderr, "%s: render failed: %s\n", argv0, tg_strerror(ts));
-    fmt_tw_free(w);
-    img_frame_free(frame);
-    return 1;
+    goto done;
   }
   if (w && fmt_tw_close(w, &fe)) {
     fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_error_format(&fe, msg, sizeof msg));
-    fmt_tw_free(w);
-    img_frame_free(frame);
-    return 1;
+    goto done;
   }
-  fmt_tw_free(w);
 
   /* 7. Images. */
-  int rc = 0;
+  rc = 0;
   if (frame) {
     img_meta m;
     img_meta_init(&m);
@@ -426,7 +425,6 @@ int main(int argc, char **argv) {
       fprintf(stderr, "%s: %s: %s\n", argv0, png, img_error_format(&ie, msg, sizeof msg));
       rc = 1;
     }
-    img_frame_free(frame);
   }
 
   /* 8. Summary. */
@@ -440,6 +438,9 @@ int main(int argc, char **argv) {
   if (out) printf("trace: %s\n", out);
   if (exr && !rc) printf("image: %s\n", exr);
   if (png && !rc) printf("preview: %s\n", png);
+done:
+  fmt_tw_free(w);
+  img_frame_free(frame);
   tg_svo_free(svo);
   vox_scene_free(scene);
   return rc;
