@@ -210,8 +210,64 @@ typedef struct job {
   uint8_t *hit;              /* hit flag per ray */
 } job;
 
+/* Screen-space cull rectangle: the pixels whose rays can meet the root
+** cube lie in [x0, x1] x [y0, y1].  Computed per image from the projection
+** of the cube's corners (inflated by a relative 1e-6 and then by 2 pixels,
+** so rounding never culls a ray that meets the cube); `all` when the
+** projection is unbounded (a corner at or behind the eye).  Rays outside
+** are misses with no reads, which is what their traversal would give, at
+** no cost: with the default framing most of the image does not see the
+** root cube at all. */
+typedef struct cull {
+  int all;                   /* no culling */
+  long x0, x1, y0, y1;       /* inclusive pixel bounds */
+} cull;
+
+static void cull_init(const tg_cam *cb, const tg_config *cfg, unsigned depth, cull *cu) {
+  const double N = (double)(1ull << depth), pad = 1e-6 * N;
+  double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+  cu->all = 1;
+  for (int k = 0; k < 8; k++) {
+    double v[3], x = 0, y = 0, z = 0;
+    for (int a = 0; a < 3; a++) {
+      double idx = (k >> a & 1) ? N + pad : -pad;
+      double wpt = cb->root[a] + idx / cb->scale;          /* world corner */
+      v[a] = wpt - cb->eye[a];
+    }
+    for (int a = 0; a < 3; a++) {
+      x += v[a] * cb->r[a];
+      y += v[a] * cb->u[a];
+      z += v[a] * cb->f[a];
+    }
+    if (!cb->ortho) {
+      if (!(z > 1e-9 * (fabs(x) + fabs(y) + fabs(z)))) return; /* at or behind the eye */
+      x /= z;
+      y /= z;
+    }
+    double px = (x / cb->half_w + 1) * 0.5 * cfg->width - 0.5;
+    double py = (1 - y / cb->half_h) * 0.5 * cfg->height - 0.5;
+    if (!isfinite(px) || !isfinite(py)) return;
+    xmin = px < xmin ? px : xmin;
+    xmax = px > xmax ? px : xmax;
+    ymin = py < ymin ? py : ymin;
+    ymax = py > ymax ? py : ymax;
+  }
+  /* The projection of a convex box is the hull of its corners'. */
+  if (xmin < -1e9 || xmax > 1e9 || ymin < -1e9 || ymax > 1e9) return;
+  cu->all = 0;
+  cu->x0 = (long)floor(xmin) - 2;
+  cu->x1 = (long)ceil(xmax) + 2;
+  cu->y0 = (long)floor(ymin) - 2;
+  cu->y1 = (long)ceil(ymax) + 2;
+}
+
+static inline int culled(const cull *cu, unsigned px, unsigned py) {
+  return !cu->all && ((long)px < cu->x0 || (long)px > cu->x1 || (long)py < cu->y0 || (long)py > cu->y1);
+}
+
 typedef struct render {
   const tg_svo *s;
+  cull cu;
   const tg_config *cfg;
   tiling t;
   tg_cam cam;
@@ -287,9 +343,18 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
         unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
         tg_ray ray;
         tg_hit hit;
-        tg_cam_ray(&R->cam, px, py, &ray);
-        tg_status st = trace_one(R->s, &cfg->method, &ray, rd, &hit);
-        if (st) return st;
+        if (culled(&R->cu, px, py)) {
+          rd->n = 0;
+          hit.hit = 0;
+          hit.t = INFINITY;
+          hit.x = hit.y = hit.z = 0xFFFFFFFFu;
+          hit.face = 0xFF;
+          hit.steps = 0;
+        } else {
+          tg_cam_ray(&R->cam, px, py, &ray);
+          tg_status st = trace_one(R->s, &cfg->method, &ray, rd, &hit);
+          if (st) return st;
+        }
         jb->len[r] = (uint32_t)rd->n;
         jb->hit[r] = (uint8_t)hit.hit;
         hits += (uint64_t)hit.hit;
@@ -480,6 +545,7 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
   R.user = user;
   tiling_init(cfg, &R.t);
   tg_cam_setup(&cfg->camera, &cfg->place, s->depth, cfg->width, cfg->height, &R.cam);
+  cull_init(&R.cam, cfg, s->depth, &R.cu);
   /* 1. */
   tg_status st = plan_jobs(&R, cfg->batch ? cfg->batch : DEFAULT_BATCH);
   unsigned threads = cfg->threads;

@@ -45,6 +45,7 @@
 
 /* ---------------------------------------------------------------- double */
 #define T double
+#define TSCALAR 1
 #define TNAME tg_trav_ordered_double
 #define TN(x) od_##x
 #define TCTX_FIELDS
@@ -60,6 +61,7 @@
 #define TDBL(c, x) (x)
 #include "trav_ordered.inc"
 #undef T
+#undef TSCALAR
 #undef TNAME
 #undef TN
 #undef TCTX_FIELDS
@@ -84,6 +86,7 @@ static int of_setup(float *of, float *df, const tg_ray *r) {
   return 0;
 }
 #define T float
+#define TSCALAR 1
 #define TNAME tg_trav_ordered_float
 #define TN(x) of_##x
 #define TCTX_FIELDS float of[3], df[3];
@@ -99,6 +102,7 @@ static int of_setup(float *of, float *df, const tg_ray *r) {
 #define TDBL(c, x) ((double)(x))
 #include "trav_ordered.inc"
 #undef T
+#undef TSCALAR
 #undef TNAME
 #undef TN
 #undef TCTX_FIELDS
@@ -144,6 +148,7 @@ static int64_t fx_plane(const fx_ray *f, double p, int a) {
 }
 
 #define T int64_t
+#define TSCALAR 1
 #define TNAME tg_trav_ordered_fixed
 #define TN(x) ox_##x
 #define TCTX_FIELDS fx_ray fx;

@@ -16,6 +16,11 @@
 **   TPLANE(c, p, a)    the time at which the ray crosses plane p (an
 **                      integer-valued double) of axis a
 **   TCMP(c, x, y)      <0, 0, >0 as time x is before, at, after time y
+**   TSCALAR            (optional) defined when T is a plain arithmetic type:
+**                      comparisons then use < > == directly, which the
+**                      compiler turns into single compares (a three-way
+**                      TCMP result tested against 0 was measured to cost
+**                      a third of the double traversal's time)
 **   TZERO, TNEGINF, TPOSINF   the times 0, -infinity, +infinity
 **   TDBL(c, x)         a time as a double, for tg_hit.t
 **
@@ -37,6 +42,16 @@
 **        hit; a voxel child becomes the best hit, an internal one is
 **        visited.
 */
+
+#ifdef TSCALAR
+#define TLT(c, x, y) ((x) < (y))
+#define TGT(c, x, y) ((x) > (y))
+#define TEQ(c, x, y) ((x) == (y))
+#else
+#define TLT(c, x, y) (TCMP(c, x, y) < 0)
+#define TGT(c, x, y) (TCMP(c, x, y) > 0)
+#define TEQ(c, x, y) (TCMP(c, x, y) == 0)
+#endif
 
 typedef struct TN(ctx) {
   const tg_svo *s;
@@ -86,7 +101,7 @@ static uint8_t TN(entry_face)(TN(ctx) *c, const TN(slabs) *sl, T entry) {
     if (!c->moving[a]) continue;
     int neg = c->r->d[a] < 0;
     T lo = neg ? sl->t1[a] : sl->t0[a];
-    if (TCMP(c, lo, entry) == 0 && TCMP(c, lo, TZERO) > 0) return (uint8_t)(2 * a + neg);
+    if (TEQ(c, lo, entry) && TGT(c, lo, TZERO)) return (uint8_t)(2 * a + neg);
   }
   return 0xFF;
 }
@@ -128,14 +143,14 @@ static void TN(visit)(TN(ctx) *c, unsigned depth, size_t idx, uint64_t code, con
     unsigned oct = (unsigned)__builtin_ctz(m);
     unsigned bx = oct & 1, by = oct >> 1 & 1, bz = oct >> 2;
     T en = E[0][bx], ex = X[0][bx];
-    if (TCMP(c, E[1][by], en) > 0) en = E[1][by];
-    if (TCMP(c, E[2][bz], en) > 0) en = E[2][bz];
-    if (TCMP(c, X[1][by], ex) < 0) ex = X[1][by];
-    if (TCMP(c, X[2][bz], ex) < 0) ex = X[2][bz];
-    if (TCMP(c, en, TZERO) < 0) en = TZERO;
-    if (TCMP(c, en, ex) > 0) continue;
+    if (TGT(c, E[1][by], en)) en = E[1][by];
+    if (TGT(c, E[2][bz], en)) en = E[2][bz];
+    if (TLT(c, X[1][by], ex)) ex = X[1][by];
+    if (TLT(c, X[2][bz], ex)) ex = X[2][bz];
+    if (TLT(c, en, TZERO)) en = TZERO;
+    if (TGT(c, en, ex)) continue;
     int j = n++;
-    while (j > 0 && TCMP(c, cs[j - 1].entry, en) > 0) { cs[j] = cs[j - 1]; j--; }
+    while (j > 0 && TGT(c, cs[j - 1].entry, en)) { cs[j] = cs[j - 1]; j--; }
     cs[j].entry = en;
     cs[j].oct = oct;
   }
@@ -145,8 +160,8 @@ static void TN(visit)(TN(ctx) *c, unsigned depth, size_t idx, uint64_t code, con
   for (int i = 0; i < n; i++) {
     const TN(cand) *k = &cs[i];
     uint64_t child = code << 3 | k->oct;
-    int vs = TCMP(c, k->entry, c->best_t);
-    if (vs > 0) break;
+    if (TGT(c, k->entry, c->best_t)) break;
+    int vs = TEQ(c, k->entry, c->best_t) ? 0 : -1;
     /* Equal entry: the child's voxels have codes child << 3(D-cd) and up;
     ** they can only win if the best lies outside the child's range and
     ** above it. */
@@ -196,14 +211,14 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
       sl.t0[a] = TPLANE(&c, 0.0, a);
       sl.t1[a] = TPLANE(&c, size, a);
       T e = r->d[a] < 0 ? sl.t1[a] : sl.t0[a], x = r->d[a] < 0 ? sl.t0[a] : sl.t1[a];
-      if (TCMP(&c, e, en) > 0) en = e;
-      if (TCMP(&c, x, ex) < 0) ex = x;
+      if (TGT(&c, e, en)) en = e;
+      if (TLT(&c, x, ex)) ex = x;
     } else {
       sl.t0[a] = sl.t1[a] = TZERO; /* unused on a parallel axis */
       if (!TINSIDE(&c, a, 0.0, size)) meets = 0;
     }
   }
-  if (meets && TCMP(&c, en, ex) <= 0) TN(visit)(&c, 0, 0, 1, lo, size, &sl);
+  if (meets && !TGT(&c, en, ex)) TN(visit)(&c, 0, 0, 1, lo, size, &sl);
   hit->steps = c.steps;
   if (c.err) {
     TTEARDOWN(&c);
@@ -225,3 +240,7 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
   TTEARDOWN(&c);
   return TG_OK;
 }
+
+#undef TLT
+#undef TGT
+#undef TEQ
