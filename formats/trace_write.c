@@ -290,14 +290,18 @@ fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
   if (u->err) return u->err;
   if (n > FMT_CHUNK_MAX_ACCESSES) return unit_fail(u, FMT_E_LIMIT);
 
-  /* 1. */
-  uint64_t lv[FMT_MORTON_MAX_DEPTH] = {0};
+  /* 1. Counted straight into the unit's totals; a bad code undoes the
+  ** counts made so far (zeroing a local histogram per ray cost more than
+  ** the whole check on short rays). */
   const unsigned D = w->h.depth;
+  uint64_t *lv = u->st.level_accesses;
   for (size_t i = 0; i < n; i++) {
     uint64_t c = codes[i];
-    if (!fmt_morton_valid(c)) return FMT_E_ARG;
-    unsigned d = fmt_morton_depth(c);
-    if (d >= D) return FMT_E_ARG;
+    unsigned d = c ? fmt_morton_depth(c) : 0;
+    if (!fmt_morton_valid(c) || d >= D) {
+      while (i--) lv[fmt_morton_depth(codes[i])]--;
+      return FMT_E_ARG;
+    }
     lv[d]++;
   }
 
@@ -326,7 +330,6 @@ fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
   u->st.rays++;
   u->st.hits += hit ? 1 : 0;
   u->st.accesses += n;
-  for (unsigned d = 0; d < D; d++) u->st.level_accesses[d] += lv[d];
   if (u->chunk_reads >= w->o.chunk_accesses) return unit_flush(w, u, unit);
   return FMT_OK;
 }

@@ -292,6 +292,22 @@ static void test_writer_errors(void) {
   T_EQ_U64(count_dir(tmpdir), 0);
   fmt_tw_free(NULL);
 
+  /* A refused ray leaves no trace in the counts: verify recounts them. */
+  T_EQ_INT(fmt_tw_create(path, &h, NULL, &w, &e), FMT_OK);
+  uint64_t late_bad[] = {1, 8, 64, 2}; /* valid, valid, valid, invalid */
+  T_EQ_INT(fmt_tw_ray(w, 0, late_bad, 4, 0), FMT_E_ARG);
+  T_EQ_INT(fmt_tw_ray(w, 0, deep, 4, 1), FMT_OK);
+  T_EQ_INT(fmt_tw_close(w, &e), FMT_OK);
+  fmt_tw_free(w);
+  fmt_trace_reader *r;
+  if (T_EQ_INT(fmt_tr_open(path, &r, &e), FMT_OK)) {
+    T_EQ_INT(fmt_tr_verify(r, 1, &e), FMT_OK);
+    T_EQ_U64(fmt_tr_total_stats(r)->level_accesses[0], 1);
+    T_EQ_U64(fmt_tr_total_stats(r)->accesses, 4);
+    fmt_tr_free(r);
+  }
+  unlink(path);
+
   h.depth = 22;
   T_EQ_INT(fmt_tw_create(path, &h, NULL, &w, &e), FMT_E_ARG);
   h.depth = 4;

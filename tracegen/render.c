@@ -23,7 +23,8 @@
 ** worker that completes the chain appends it (under the commit lock), so
 ** the writer always sees a unit's rays in order whatever the threads did.
 ** A worker may run at most JOBS_AHEAD jobs past the oldest job not yet
-** committed, which bounds the memory of waiting buffers.
+** committed, which bounds the memory of waiting buffers; the buffers
+** themselves are a ring of that many plus one, reused from job to job.
 */
 #include <math.h>
 #include <pthread.h>
@@ -150,40 +151,84 @@ void tg_unit_pixel(const tg_config *cfg, unsigned u, uint64_t i, unsigned *px, u
 
 /* ------------------------------------------------------------- one ray */
 
+/* The bound (m NULL: ordered's).
+**   1. Visits per depth d: a line meets at most 7n - 6 of the closed cells
+**      of an n^3 grid, n = 2^d (each crossing of an interior plane adds at
+**      most 2^k - 1 new cells when k <= 3 planes are crossed at once: at
+**      most 7/3 per crossing over at most 3(n - 1) crossings; a line lying
+**      in a plane meets at most 6n - 4 cells, in two planes 4n).  ordered
+**      and thesis read each internal node they meet at most once.  This
+**      holds in every precision whose plane times are monotone in the
+**      plane and distinct for distinct planes of one axis.
+**   2. restart and shortstack:N read a node of depth d, plus its d
+**      ancestors on a restart, which happens only at depths
+**      d <= D - 1 - N (trav_restart.c: the run of held states never starts
+**      deeper than D - 1 - N). */
 size_t tg_max_reads(const tg_svo *s, const tg_method *m) {
-  (void)m;
-  /* A line meets at most 3n - 2 cells of an n^3 grid, and the ordered
-  ** traversal reads each internal node it meets at most once. */
+  const int stacked = m && (m->traversal == FMT_TRAV_RESTART || m->traversal == FMT_TRAV_SHORTSTACK);
+  const size_t N = m && m->traversal == FMT_TRAV_SHORTSTACK ? m->stack : 0;
   size_t n = 0;
-  for (unsigned d = 0; d < s->depth; d++) n += 3 * ((size_t)1 << d) - 2;
+  for (unsigned d = 0; d < s->depth; d++) {
+    /* 1. */
+    size_t visits = 7 * ((size_t)1 << d) - 6;
+    /* 2. */
+    size_t per = stacked && d >= 1 && d + N + 1 <= s->depth ? 1 + (size_t)d : 1;
+    n += visits * per;
+  }
   return n;
 }
 
-/* The traversal table: one function per (traversal, precision), NULL
-** where not implemented yet. */
+/* The traversal table: per (traversal, precision) its function, none where
+** not implemented.  restart and shortstack take the stack size. */
 typedef tg_status (*trav_fn)(const tg_svo *, const tg_ray *, tg_reads *, tg_hit *);
-static const trav_fn TRAVERSALS[4][4] = {
+typedef tg_status (*stack_fn)(const tg_svo *, const tg_ray *, unsigned, tg_reads *, tg_hit *);
+typedef struct trav {
+  trav_fn plain;             /* ordered, thesis */
+  stack_fn stacked;          /* restart (stack 0), shortstack */
+} trav;
+static const trav TRAVERSALS[4][4] = {
   [FMT_TRAV_ORDERED] = {
-    [FMT_PREC_FLOAT] = tg_trav_ordered_float,
-    [FMT_PREC_DOUBLE] = tg_trav_ordered_double,
-    [FMT_PREC_FIXED] = tg_trav_ordered_fixed,
-    [FMT_PREC_EXACT] = tg_trav_ordered_exact,
+    [FMT_PREC_FLOAT] = {tg_trav_ordered_float, NULL},
+    [FMT_PREC_DOUBLE] = {tg_trav_ordered_double, NULL},
+    [FMT_PREC_FIXED] = {tg_trav_ordered_fixed, NULL},
+    [FMT_PREC_EXACT] = {tg_trav_ordered_exact, NULL},
+  },
+  [FMT_TRAV_THESIS] = {
+    [FMT_PREC_FLOAT] = {tg_trav_thesis_float, NULL},
+    [FMT_PREC_DOUBLE] = {tg_trav_thesis_double, NULL},
+    [FMT_PREC_FIXED] = {tg_trav_thesis_fixed, NULL},
+    [FMT_PREC_EXACT] = {tg_trav_thesis_exact, NULL},
+  },
+  [FMT_TRAV_RESTART] = {
+    [FMT_PREC_FLOAT] = {NULL, tg_trav_restart_float},
+    [FMT_PREC_DOUBLE] = {NULL, tg_trav_restart_double},
+    [FMT_PREC_FIXED] = {NULL, tg_trav_restart_fixed},
+    [FMT_PREC_EXACT] = {NULL, tg_trav_restart_exact},
+  },
+  [FMT_TRAV_SHORTSTACK] = {
+    [FMT_PREC_FLOAT] = {NULL, tg_trav_restart_float},
+    [FMT_PREC_DOUBLE] = {NULL, tg_trav_restart_double},
+    [FMT_PREC_FIXED] = {NULL, tg_trav_restart_fixed},
+    [FMT_PREC_EXACT] = {NULL, tg_trav_restart_exact},
   },
 };
 
-static trav_fn find_traversal(const tg_method *m) {
+static const trav *find_traversal(const tg_method *m) {
   if (m->traversal < 0 || m->traversal > FMT_TRAV_SHORTSTACK || m->precision < 0 ||
       m->precision > FMT_PREC_EXACT)
     return NULL;
-  return TRAVERSALS[m->traversal][m->precision];
+  const trav *t = &TRAVERSALS[m->traversal][m->precision];
+  return t->plain || t->stacked ? t : NULL;
 }
 
 int tg_method_supported(const tg_method *m) { return find_traversal(m) != NULL; }
 
 static tg_status trace_one(const tg_svo *s, const tg_method *m, const tg_ray *r, tg_reads *rd,
                            tg_hit *hit) {
-  trav_fn f = find_traversal(m);
-  return f ? f(s, r, rd, hit) : TG_E_ARG;
+  const trav *t = find_traversal(m);
+  if (!t) return TG_E_ARG;
+  if (t->plain) return t->plain(s, r, rd, hit);
+  return t->stacked(s, r, m->traversal == FMT_TRAV_SHORTSTACK ? m->stack : 0, rd, hit);
 }
 
 tg_status tg_trace_ray(const tg_svo *s, const tg_method *m, const tg_ray *r, uint64_t *reads,
@@ -199,15 +244,24 @@ tg_status tg_trace_ray(const tg_svo *s, const tg_method *m, const tg_ray *r, uin
 
 /* ------------------------------------------------------------- render */
 
+/* The buffers a job fills: its rays' reads, lengths and hit flags.  They
+** live in a ring owned by the render and are reused, never freed per job:
+** job j uses ring[j % nring], free again by the time j is claimed (see
+** worker()). */
+typedef struct jbuf {
+  uint64_t *reads;           /* all reads of the job's rays, ray after ray */
+  size_t nreads, cap;
+  uint32_t *len;             /* reads per ray */
+  uint8_t *hit;              /* hit flag per ray */
+  size_t rcap;               /* rays len and hit have room for */
+} jbuf;
+
 typedef struct job {
   unsigned unit;             /* its unit (octant: 0, shared order) */
   uint64_t tile0, ntiles;    /* tiles [tile0, tile0 + ntiles) of the unit */
   uint64_t nrays;
-  int done;                  /* rendered, waiting for commit */
-  uint64_t *reads;           /* all reads of its rays, ray after ray */
-  size_t nreads, cap;
-  uint32_t *len;             /* reads per ray */
-  uint8_t *hit;              /* hit flag per ray */
+  int done;                  /* 1 rendered, waiting for commit; 2 committed */
+  jbuf *b;                   /* its buffers while claimed */
 } job;
 
 /* Screen-space cull rectangle: the pixels whose rays can meet the root
@@ -275,6 +329,8 @@ typedef struct render {
   tg_frame *frame;
   job *jobs;
   size_t njobs;
+  jbuf *ring;                /* ahead + 1 job buffers, reused */
+  size_t nring;
   size_t *unit_next;         /* per unit: index into jobs of its next job to commit */
   size_t **unit_jobs;        /* per unit: its job indices in order */
   size_t *unit_njobs;
@@ -301,12 +357,12 @@ static tg_status commit_job(render *R, job *jb, uint64_t *scratch) {
       size_t off = 0;
       for (uint64_t i = 0; i < jb->nrays; i++) {
         size_t n = 0;
-        for (uint32_t k = 0; k < jb->len[i]; k++) {
-          uint64_t c = jb->reads[off + k];
+        for (uint32_t k = 0; k < jb->b->len[i]; k++) {
+          uint64_t c = jb->b->reads[off + k];
           if ((c & 7) % K == u) scratch[n++] = c;
         }
-        off += jb->len[i];
-        fmt_status st = fmt_tw_ray(R->w, u, scratch, n, jb->hit[i]);
+        off += jb->b->len[i];
+        fmt_status st = fmt_tw_ray(R->w, u, scratch, n, jb->b->hit[i]);
         if (st) { R->wst = st; return TG_E_TRACE; }
       }
     }
@@ -314,9 +370,9 @@ static tg_status commit_job(render *R, job *jb, uint64_t *scratch) {
   }
   size_t off = 0;
   for (uint64_t i = 0; i < jb->nrays; i++) {
-    fmt_status st = fmt_tw_ray(R->w, jb->unit, jb->reads + off, jb->len[i], jb->hit[i]);
+    fmt_status st = fmt_tw_ray(R->w, jb->unit, jb->b->reads + off, jb->b->len[i], jb->b->hit[i]);
     if (st) { R->wst = st; return TG_E_TRACE; }
-    off += jb->len[i];
+    off += jb->b->len[i];
   }
   return TG_OK;
 }
@@ -328,10 +384,16 @@ static tg_status commit_job(render *R, job *jb, uint64_t *scratch) {
 static tg_status run_job(render *R, job *jb, tg_reads *rd) {
   const tg_config *cfg = R->cfg;
   uint64_t hits = 0, steps = 0, reads = 0, r = 0;
-  jb->len = malloc((jb->nrays ? jb->nrays : 1) * sizeof *jb->len);
-  jb->hit = malloc(jb->nrays ? jb->nrays : 1);
-  if (!jb->len || !jb->hit) return TG_E_NOMEM;
-  jb->nreads = 0;
+  jbuf *b = jb->b;
+  if (jb->nrays > b->rcap) {
+    uint32_t *l = realloc(b->len, jb->nrays * sizeof *l);
+    if (l) b->len = l;
+    uint8_t *h = l ? realloc(b->hit, jb->nrays) : NULL;
+    if (!h) return TG_E_NOMEM;
+    b->hit = h;
+    b->rcap = jb->nrays;
+  }
+  b->nreads = 0;
   const int keep = R->w != NULL;
   tg_frame *fr = R->frame;
   for (uint64_t j = 0; j < jb->ntiles; j++) {
@@ -355,22 +417,22 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
           tg_status st = trace_one(R->s, &cfg->method, &ray, rd, &hit);
           if (st) return st;
         }
-        jb->len[r] = (uint32_t)rd->n;
-        jb->hit[r] = (uint8_t)hit.hit;
+        jb->b->len[r] = (uint32_t)rd->n;
+        jb->b->hit[r] = (uint8_t)hit.hit;
         hits += (uint64_t)hit.hit;
         steps += hit.steps;
         reads += rd->n;
         if (keep) {
-          if (jb->nreads + rd->n > jb->cap) {
-            size_t cap = jb->cap ? jb->cap : 4096;
-            while (cap < jb->nreads + rd->n) cap *= 2;
-            uint64_t *p = realloc(jb->reads, cap * sizeof *p);
+          if (jb->b->nreads + rd->n > jb->b->cap) {
+            size_t cap = jb->b->cap ? jb->b->cap : 4096;
+            while (cap < jb->b->nreads + rd->n) cap *= 2;
+            uint64_t *p = realloc(jb->b->reads, cap * sizeof *p);
             if (!p) return TG_E_NOMEM;
-            jb->reads = p;
-            jb->cap = cap;
+            jb->b->reads = p;
+            jb->b->cap = cap;
           }
-          if (rd->n) memcpy(jb->reads + jb->nreads, rd->c, rd->n * sizeof *rd->c);
-          jb->nreads += rd->n;
+          if (rd->n) memcpy(jb->b->reads + jb->b->nreads, rd->c, rd->n * sizeof *rd->c);
+          jb->b->nreads += rd->n;
         }
         if (fr) {
           size_t pix = (size_t)py * cfg->width + px;
@@ -389,16 +451,6 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
   atomic_fetch_add(&R->reads, reads);
   atomic_fetch_add(&R->rays_done, jb->nrays);
   return TG_OK;
-}
-
-static void free_job_buffers(job *jb) {
-  free(jb->reads);
-  free(jb->len);
-  free(jb->hit);
-  jb->reads = NULL;
-  jb->len = NULL;
-  jb->hit = NULL;
-  jb->cap = jb->nreads = 0;
 }
 
 /* Worker: claim, render, then commit every job whose turn has come. */
@@ -426,9 +478,12 @@ static void *worker(void *arg) {
     }
     if (R->err || j >= R->njobs) { pthread_mutex_unlock(&R->mu); break; }
     atomic_store(&R->next, j + 1);
+    job *jb = &R->jobs[j];
+    /* j < committed_floor + ahead and nring = ahead + 1, so the job that
+    ** used this slot before, j - nring, is below the floor: committed. */
+    jb->b = &R->ring[j % R->nring];
     pthread_mutex_unlock(&R->mu);
 
-    job *jb = &R->jobs[j];
     tg_status st = run_job(R, jb, &rd);
     if (R->progress) R->progress(R->user, atomic_load(&R->rays_done), R->total_rays);
 
@@ -443,7 +498,7 @@ static void *worker(void *arg) {
       if (!nx->done) break;
       tg_status cs = commit_job(R, nx, scratch);
       if (cs) R->err = cs;
-      free_job_buffers(nx);
+      nx->b = NULL;
       nx->done = 2;
       R->unit_pos[u]++;
     }
@@ -555,6 +610,9 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
   }
   if (threads > 256) threads = 256;
   R.ahead = (size_t)threads * JOBS_AHEAD_PER_THREAD;
+  R.nring = R.ahead + 1;
+  R.ring = calloc(R.nring, sizeof *R.ring);
+  if (!R.ring && !st) st = TG_E_NOMEM;
   atomic_init(&R.next, 0);
   atomic_init(&R.rays_done, 0);
   atomic_init(&R.hits, 0);
@@ -585,7 +643,12 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
     stats->seconds = now() - t0;
   }
   if (wst) *wst = R.wst;
-  for (size_t i = 0; i < R.njobs; i++) free_job_buffers(&R.jobs[i]);
+  for (size_t i = 0; R.ring && i < R.nring; i++) {
+    free(R.ring[i].reads);
+    free(R.ring[i].len);
+    free(R.ring[i].hit);
+  }
+  free(R.ring);
   free(R.jobs);
   for (unsigned u = 0; u < R.t.K; u++) free(R.unit_jobs ? R.unit_jobs[u] : NULL);
   free(R.unit_jobs);
