@@ -306,6 +306,14 @@ static fmt_status nodeset_block(fmt_nodeset *s, uint64_t name1, unsigned depth, 
   return FMT_OK;
 }
 
+/* Set bits of an 8-bit value, without the libgcc call __builtin_popcount
+** becomes when the target lacks POPCNT. */
+static inline unsigned popcount8(unsigned x) {
+  x = x - ((x >> 1) & 0x55u);
+  x = (x & 0x33u) + ((x >> 2) & 0x33u);
+  return (x + (x >> 4)) & 0x0Fu;
+}
+
 /* Add the octants `bits` under parent p (p != 0); count the new codes. */
 static fmt_status nodeset_add_group(fmt_nodeset *s, uint64_t p, unsigned bits) {
   size_t b;
@@ -316,7 +324,7 @@ static fmt_status nodeset_add_group(fmt_nodeset *s, uint64_t p, unsigned bits) {
   unsigned fresh = bits & ~(unsigned)*m;
   if (fresh) {
     *m = (uint8_t)(*m | fresh);
-    unsigned n = (unsigned)__builtin_popcount(fresh);
+    unsigned n = popcount8(fresh);
     s->count += n;
     s->per_depth[pd + 1] += n;
   }

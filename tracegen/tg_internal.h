@@ -18,6 +18,17 @@ struct tg_svo {
 int tg_svo_check(const tg_svo *s);
 #endif
 
+/* The index of child oct among the non-empty children of a node with child
+** mask `mask`: the number of set bits of mask below bit oct.  A bit trick
+** rather than __builtin_popcount, which without -mpopcnt is a libgcc call
+** (measured at a few percent of the render). */
+static inline unsigned tg_rank8(unsigned mask, unsigned oct) {
+  unsigned x = mask & ((1u << oct) - 1);
+  x = x - ((x >> 1) & 0x55u);
+  x = (x & 0x33u) + ((x >> 2) & 0x33u);
+  return (x + (x >> 4)) & 0x0Fu;
+}
+
 /* Growable read list of one ray (render.c keeps one per worker). */
 typedef struct tg_reads {
   uint64_t *c;            /* codes */
@@ -31,6 +42,21 @@ tg_status tg_trav_ordered_double(const tg_svo *s, const tg_ray *r, tg_reads *rd,
 tg_status tg_trav_ordered_float(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
 tg_status tg_trav_ordered_fixed(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
 tg_status tg_trav_ordered_exact(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+
+/* The thesis traversal in each precision (trav_thesis.inc, instantiated
+** next to ordered in trav_ordered.c and trav_exact.c). */
+tg_status tg_trav_thesis_double(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_thesis_float(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_thesis_fixed(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_thesis_exact(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit);
+
+/* restart (stack = 0) and shortstack:stack in each precision
+** (trav_restart.c): ordered's visits, read as a unit with a stack of at
+** most `stack` ancestor states would read them. */
+tg_status tg_trav_restart_double(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_restart_float(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_restart_fixed(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
+tg_status tg_trav_restart_exact(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
 
 /* A camera prepared for many rays (camera.c). */
 typedef struct tg_cam {

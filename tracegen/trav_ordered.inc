@@ -178,7 +178,7 @@ static void TN(visit)(TN(ctx) *c, unsigned depth, size_t idx, uint64_t code, con
       c->best_face = TN(entry_face)(c, &csl, k->entry);
       continue;
     }
-    size_t cidx = s->first[depth][idx] + (size_t)__builtin_popcount(mask & ((1u << k->oct) - 1));
+    size_t cidx = s->first[depth][idx] + tg_rank8(mask, k->oct);
     double clo[3];
     for (int a = 0; a < 3; a++) clo[a] = (k->oct >> a & 1) ? mid[a] : lo[a];
     TN(visit)(c, cd, cidx, child, clo, h, &csl);
