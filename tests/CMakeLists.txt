@@ -24,6 +24,8 @@ octrace_test(test_records test_records.c)
 target_include_directories(test_records PRIVATE ${CMAKE_SOURCE_DIR}/formats)
 octrace_test(test_tg test_tg.c)
 target_link_libraries(test_tg PRIVATE octrace_tg m)
+octrace_test(test_traversals test_traversals.c)
+target_link_libraries(test_traversals PRIVATE octrace_tg m gmp)
 
 add_subdirectory(bench)
 

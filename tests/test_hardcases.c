@@ -13,9 +13,11 @@
 **   6. depth 21 with a small object;
 **   7. camera rays at world scales 1e-6 and 1e6 (the world-to-index
 **      rounding makes the ray "almost" hit corners).
-** Asserted for every ray and precision: no NaN anywhere in the output, a
-** bounded number of steps, the same result when cast twice; and double's
-** hit and reads equal exact's on 100% of the suite.  float's and fixed's
+** Every ray is cast with every traversal (ordered, thesis, restart,
+** shortstack:2, shortstack:8).  Asserted for every ray, traversal and
+** precision: no NaN anywhere in the output, a bounded number of steps and
+** reads (tg_max_reads), the same result when cast twice; and double's hit
+** and reads equal exact's in the same traversal on 100% of the suite.  float's and fixed's
 ** disagreements are counted and printed, not asserted.
 **
 ** The watertight test: a closed mesh (an icosphere) voxelized as a surface;
@@ -56,39 +58,47 @@ typedef struct tally {
 
 static uint64_t ra[4][4096], rb[4096];
 
-/* Cast r in every precision, check, and compare with exact. */
+/* Cast r with every traversal in every precision, check, and compare each
+** precision with exact in the same traversal.  The tally counts (ray,
+** traversal) casts. */
 static void cast_all(const tg_svo *s, const tg_ray *r, tally *ty, const char *what) {
-  size_t n[4], nb;
-  tg_hit h[4], hb;
-  size_t bound = tg_max_reads(s, NULL);
-  ty->rays++;
-  for (int p = 0; p < 4; p++) {
-    tg_method m = {FMT_TRAV_ORDERED, p, 0};
-    tg_status st = tg_trace_ray(s, &m, r, ra[p], 4096, &n[p], &h[p]);
-    if (st == TG_E_ARG && p == FMT_PREC_FIXED) { n[p] = (size_t)-1; continue; } /* out of range */
-    int ok = st == TG_OK && !isnan(h[p].t) && (h[p].hit ? h[p].t >= 0 && isfinite(h[p].t) : isinf(h[p].t)) &&
-             h[p].steps <= bound && n[p] <= bound;
-    /* Deterministic: the same again. */
-    tg_status st2 = tg_trace_ray(s, &m, r, rb, 4096, &nb, &hb);
-    ok = ok && st2 == st && nb == n[p] && !memcmp(rb, ra[p], nb * sizeof *rb) && hb.voxel == h[p].voxel &&
-         hb.hit == h[p].hit;
-    if (!ok) {
-      ty->bad++;
-      fprintf(stderr, "%s: %s: unstable ray o=(%a,%a,%a) d=(%a,%a,%a)\n", what, PREC[p], r->o[0], r->o[1],
-              r->o[2], r->d[0], r->d[1], r->d[2]);
+  static const tg_method TRAVS[] = {{FMT_TRAV_ORDERED, 0, 0}, {FMT_TRAV_THESIS, 0, 0}, {FMT_TRAV_RESTART, 0, 0},
+                                    {FMT_TRAV_SHORTSTACK, 0, 2}, {FMT_TRAV_SHORTSTACK, 0, 8}};
+  static const char *const TNAME[] = {"ordered", "thesis", "restart", "shortstack:2", "shortstack:8"};
+  for (size_t ti = 0; ti < sizeof TRAVS / sizeof *TRAVS; ti++) {
+    size_t n[4], nb;
+    tg_hit h[4], hb;
+    size_t bound = tg_max_reads(s, &TRAVS[ti]);
+    ty->rays++;
+    for (int p = 0; p < 4; p++) {
+      tg_method m = TRAVS[ti];
+      m.precision = p;
+      tg_status st = tg_trace_ray(s, &m, r, ra[p], 4096, &n[p], &h[p]);
+      if (st == TG_E_ARG && p == FMT_PREC_FIXED) { n[p] = (size_t)-1; continue; } /* out of range */
+      int ok = st == TG_OK && !isnan(h[p].t) && (h[p].hit ? h[p].t >= 0 && isfinite(h[p].t) : isinf(h[p].t)) &&
+               h[p].steps <= bound && n[p] <= bound;
+      /* Deterministic: the same again. */
+      tg_status st2 = tg_trace_ray(s, &m, r, rb, 4096, &nb, &hb);
+      ok = ok && st2 == st && nb == n[p] && !memcmp(rb, ra[p], nb * sizeof *rb) && hb.voxel == h[p].voxel &&
+           hb.hit == h[p].hit;
+      if (!ok) {
+        ty->bad++;
+        fprintf(stderr, "%s: %s %s: unstable ray o=(%a,%a,%a) d=(%a,%a,%a)\n", what, TNAME[ti], PREC[p], r->o[0],
+                r->o[1], r->o[2], r->d[0], r->d[1], r->d[2]);
+      }
     }
-  }
-  const int X = FMT_PREC_EXACT;
-  for (int p = 0; p < 3; p++) {
-    if (n[p] == (size_t)-1) { ty->mismatch[p]++; ty->hitdiff[p]++; continue; }
-    int same_hit = h[p].hit == h[X].hit && h[p].voxel == h[X].voxel;
-    int same = same_hit && n[p] == n[X] && !memcmp(ra[p], ra[X], n[p] * sizeof **ra);
-    if (!same) ty->mismatch[p]++;
-    if (!same_hit) ty->hitdiff[p]++;
-    if (!same && p == FMT_PREC_DOUBLE && ty->mismatch[p] <= 5)
-      fprintf(stderr, "%s: double != exact: o=(%a,%a,%a) d=(%a,%a,%a) hit %llx/%llx reads %zu/%zu\n", what,
-              r->o[0], r->o[1], r->o[2], r->d[0], r->d[1], r->d[2], (unsigned long long)h[p].voxel,
-              (unsigned long long)h[X].voxel, n[p], n[X]);
+    const int X = FMT_PREC_EXACT;
+    for (int p = 0; p < 3; p++) {
+      if (n[p] == (size_t)-1) { ty->mismatch[p]++; ty->hitdiff[p]++; continue; }
+      int same_hit = h[p].hit == h[X].hit && h[p].voxel == h[X].voxel;
+      int same = same_hit && n[p] == n[X] && !memcmp(ra[p], ra[X], n[p] * sizeof **ra);
+      if (!same) ty->mismatch[p]++;
+      if (!same_hit) ty->hitdiff[p]++;
+      if (!same && p == FMT_PREC_DOUBLE && ty->mismatch[p] <= 5)
+        fprintf(stderr, "%s: %s: double != exact: o=(%a,%a,%a) d=(%a,%a,%a) hit %llx/%llx reads %zu/%zu\n", what,
+                TNAME[ti], r->o[0], r->o[1], r->o[2], r->d[0], r->d[1], r->d[2], (unsigned long long)h[p].voxel,
+                (unsigned long long)h[X].voxel, n[p], n[X]);
+    }
   }
 }
 

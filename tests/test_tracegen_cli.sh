@@ -4,6 +4,8 @@
 #   - the bunny at depth 6: trace, EXR and PNG are written; traceinfo
 #     verifies the trace and its header says what the command line asked;
 #   - 1 and 2 threads give byte-identical traces (and with 3 units);
+#   - every traversal (ordered, thesis, restart, shortstack:4) writes a
+#     trace that verifies and whose header names it;
 #   - every bad command line exits 2, every bad file exits 1, each with one
 #     line on stderr naming the problem, and none leaves an output file.
 set -u
@@ -33,6 +35,19 @@ check "all rays" 'grep -q "^rays: 6144$" "$tmp/info"'
   -o "$tmp/t2.trace" >/dev/null 2>&1
 check "threads do not change the trace" 'cmp -s "$tmp/t1.trace" "$tmp/t2.trace"'
 
+# Every traversal: the trace verifies and its header names the traversal.
+for trav in ordered thesis restart shortstack:4; do
+  rm -f "$tmp/tv.trace"
+  "$bin/tracegen" "$tmp/b.vdb" --res 48x32 --tile 4 --units 2 --assign octant --traversal $trav --threads 2 \
+    --quiet -o "$tmp/tv.trace" >/dev/null 2>"$tmp/err"
+  check "tracegen --traversal $trav runs" '[ $? -eq 0 ]'
+  "$bin/traceinfo" "$tmp/tv.trace" >"$tmp/info" 2>&1
+  check "traversal $trav verifies" 'grep -q "^verified: yes$" "$tmp/info"'
+  check "header says traversal $trav" 'grep -qx "traversal: $trav" "$tmp/info"'
+  check "traversal $trav: all rays" 'grep -q "^rays: 3072$" "$tmp/info"' # octant: each unit has all 1536
+done
+rm -f "$tmp/tv.trace"
+
 # Bad command lines: exit 2, one line, no output file.
 bad_cli() {
   local want=$1; shift
@@ -48,6 +63,7 @@ bad_cli 2 "$tmp/b.vdb" --tile -2
 bad_cli 2 "$tmp/b.vdb" --units 70000
 bad_cli 2 "$tmp/b.vdb" --assign diagonal
 bad_cli 2 "$tmp/b.vdb" --traversal sideways
+bad_cli 2 "$tmp/b.vdb" --traversal shortstack:0
 bad_cli 2 "$tmp/b.vdb" --precision quad
 bad_cli 2 "$tmp/b.vdb" --fov 200
 bad_cli 2 "$tmp/b.vdb" --eye 1,2

@@ -7,6 +7,7 @@ add_library(octrace_tg STATIC
   camera.c
   trav_ordered.c
   trav_exact.c
+  trav_restart.c
   render.c)
 target_include_directories(octrace_tg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The traversal and ray setup are the renderer's hot loops.  -O3 and

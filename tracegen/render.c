@@ -348,21 +348,32 @@ typedef struct render {
   uint64_t total_rays;
 } render;
 
-/* Append the reads of job j to the writer (octant: split by unit). */
-static tg_status commit_job(render *R, job *jb, uint64_t *scratch) {
+/* Append the reads of job j to the writer (octant: split by unit through
+** the worker's scratch list). */
+static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
   if (!R->w) return TG_OK;
   const unsigned K = R->t.K;
   if (R->t.assign == FMT_ASSIGN_OCTANT && K > 1) {
+    /* The scratch list grows to the job's longest ray (no a priori bound:
+    ** restart's is large). */
+    size_t longest = 1;
+    for (uint64_t i = 0; i < jb->nrays; i++) longest = jb->b->len[i] > longest ? jb->b->len[i] : longest;
+    if (longest > scratch->cap) {
+      uint64_t *p = realloc(scratch->c, longest * sizeof *p);
+      if (!p) return TG_E_NOMEM;
+      scratch->c = p;
+      scratch->cap = longest;
+    }
     for (unsigned u = 0; u < K; u++) {
       size_t off = 0;
       for (uint64_t i = 0; i < jb->nrays; i++) {
         size_t n = 0;
         for (uint32_t k = 0; k < jb->b->len[i]; k++) {
           uint64_t c = jb->b->reads[off + k];
-          if ((c & 7) % K == u) scratch[n++] = c;
+          if ((c & 7) % K == u) scratch->c[n++] = c;
         }
         off += jb->b->len[i];
-        fmt_status st = fmt_tw_ray(R->w, u, scratch, n, jb->b->hit[i]);
+        fmt_status st = fmt_tw_ray(R->w, u, scratch->c, n, jb->b->hit[i]);
         if (st) { R->wst = st; return TG_E_TRACE; }
       }
     }
@@ -456,18 +467,8 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
 /* Worker: claim, render, then commit every job whose turn has come. */
 static void *worker(void *arg) {
   render *R = arg;
-  tg_reads rd = {NULL, 0, 0, 0};
-  uint64_t *scratch = NULL;
-  if (R->t.assign == FMT_ASSIGN_OCTANT && R->t.K > 1) {
-    scratch = malloc(tg_max_reads(R->s, &R->cfg->method) * sizeof *scratch);
-    if (!scratch) {
-      pthread_mutex_lock(&R->mu);
-      if (!R->err) R->err = TG_E_NOMEM;
-      pthread_cond_broadcast(&R->cv);
-      pthread_mutex_unlock(&R->mu);
-      return NULL;
-    }
-  }
+  tg_reads rd = {NULL, 0, 0, 0};       /* the ray being cast */
+  tg_reads scratch = {NULL, 0, 0, 0};  /* octant: one unit's share of a ray */
   for (;;) {
     /* Claim the next job, waiting while too far ahead of the commits. */
     pthread_mutex_lock(&R->mu);
@@ -496,7 +497,7 @@ static void *worker(void *arg) {
     while (!R->err && R->unit_pos[u] < R->unit_njobs[u]) {
       job *nx = &R->jobs[R->unit_jobs[u][R->unit_pos[u]]];
       if (!nx->done) break;
-      tg_status cs = commit_job(R, nx, scratch);
+      tg_status cs = commit_job(R, nx, &scratch);
       if (cs) R->err = cs;
       nx->b = NULL;
       nx->done = 2;
@@ -507,7 +508,7 @@ static void *worker(void *arg) {
     pthread_mutex_unlock(&R->mu);
   }
   free(rd.c);
-  free(scratch);
+  free(scratch.c);
   return NULL;
 }
 

@@ -97,22 +97,25 @@ typedef struct tg_hit {
 } tg_hit;
 
 /* Traversal as in the trace header (fmt_traversal) and precision
-** (fmt_precision).  This build implements FMT_TRAV_ORDERED in every
-** precision; tg_method_supported() tells, and the others return TG_E_ARG. */
+** (fmt_precision).  This build implements every traversal (tracegen.md,
+** "Traversals and their reads") in every precision; tg_method_supported()
+** tells, and an unsupported method returns TG_E_ARG. */
 typedef struct tg_method {
   int traversal;          /* fmt_traversal */
   int precision;          /* fmt_precision */
-  unsigned stack;         /* entries for FMT_TRAV_SHORTSTACK */
+  unsigned stack;         /* entries for FMT_TRAV_SHORTSTACK (0 reads as
+                             restart; ignored by the others) */
 } tg_method;
 
 int tg_method_supported(const tg_method *m);
 
-/* Longest read list any ray can produce for traversal `m` at depth D; a
-** read buffer of this many codes never overflows. */
+/* Longest read list any ray can produce for traversal `m` (NULL:
+** ordered) at depth D; a read buffer of this many codes never overflows. */
 size_t tg_max_reads(const tg_svo *s, const tg_method *m);
 
 /* Cast one ray.  Stores up to cap read codes in reads (in read order) and
-** returns their count in *nreads.  TG_E_LIMIT if cap was too small. */
+** returns their count in *nreads.  TG_E_LIMIT if cap was too small (the
+** buffer then holds the first cap reads). */
 tg_status tg_trace_ray(const tg_svo *s, const tg_method *m, const tg_ray *r,
                        uint64_t *reads, size_t cap, size_t *nreads, tg_hit *hit);
 

@@ -241,8 +241,8 @@ int main(int argc, char **argv) {
   if ((have_eye || have_target || have_up) && !(have_eye && have_target && have_up))
     return bad_arg("--eye, --target and --up go together");
   if (heat && !png) return bad_arg("--heat needs --preview");
-  if (!tg_method_supported(&cfg.method))
-    return bad_arg("traversal %s with precision %s is not implemented yet (ordered is)",
+  if (!tg_method_supported(&cfg.method)) /* every pair is, in this build */
+    return bad_arg("traversal %s with precision %s is not supported by this build",
                    cfg.method.traversal == FMT_TRAV_SHORTSTACK ? "shortstack" : TRAVERSAL[cfg.method.traversal],
                    PRECISION[cfg.method.precision]);
 
@@ -411,7 +411,10 @@ int main(int argc, char **argv) {
     m.depth = (int32_t)D;
     m.tile = (int32_t)cfg.tile;
     m.units = (int32_t)cfg.units;
-    snprintf(m.traversal, sizeof m.traversal, "%s", TRAVERSAL[cfg.method.traversal]);
+    if (cfg.method.traversal == FMT_TRAV_SHORTSTACK)
+      snprintf(m.traversal, sizeof m.traversal, "shortstack:%u", cfg.method.stack);
+    else
+      snprintf(m.traversal, sizeof m.traversal, "%s", TRAVERSAL[cfg.method.traversal]);
     snprintf(m.precision, sizeof m.precision, "%s", PRECISION[cfg.method.precision]);
     img_error ie;
     if (exr && img_exr_write(exr, frame, &m, &ie)) {

@@ -1,10 +1,12 @@
 /*
-** trav_exact.c: the `ordered` traversal with exact arithmetic: the oracle.
+** trav_exact.c: the `ordered` and `thesis` traversals with exact
+** arithmetic: the oracle.
 **
 ** Every double is a rational, so the index-space ray as given (o and d in
-** double) has one true answer; this instantiation of trav_ordered.inc
-** computes it.  A plane time is kept symbolically, as (plane p, axis a),
-** meaning (p - o[a]) / d[a]; two times are compared exactly by
+** double) has one true answer; these instantiations of trav_ordered.inc
+** and trav_thesis.inc (under one set of precision macros) compute it.  A
+** plane time is kept symbolically, as (plane p, axis a), meaning
+** (p - o[a]) / d[a]; two times are compared exactly by
 ** cross-multiplication in GMP integers:
 **
 **   (p1 - o1) / d1  <  (p2 - o2) / d2
@@ -136,3 +138,8 @@ static inline xt xt_plane(double p, int a) {
 #define TPOSINF XT_POSINF
 #define TDBL(c, x) xr_dbl(&(c)->xr, x)
 #include "trav_ordered.inc"
+#undef TNAME
+#undef TN
+#define TNAME tg_trav_thesis_exact
+#define TN(x) hq_##x
+#include "trav_thesis.inc"

@@ -1,5 +1,6 @@
 /*
-** trav_ordered.c: the `ordered` traversal in double, float and fixed point.
+** trav_ordered.c: the `ordered` and `thesis` traversals in double, float
+** and fixed point.
 **
 ** Depth first, front to back, stopping at the nearest leaf (tracegen.md,
 ** "Traversals").  The reads are the model's: the descriptor of every
@@ -20,8 +21,10 @@
 ** best hit, which settles ties exactly for the computed plane times and
 ** reads nothing a front-to-back caster would not.
 **
-** The algorithm is written once, in trav_ordered.inc, over the plane-time
-** arithmetic of a precision.  This file instantiates it three times:
+** Each traversal is written once, ordered in trav_ordered.inc and thesis in
+** trav_thesis.inc, over the plane-time arithmetic of a precision.  This
+** file defines each precision's macros once and instantiates both templates
+** under them (TNAME and TN are redefined between the two):
 **
 **   double  t = (p - o) / d, one subtraction and one correctly rounded
 **           division in double per plane.
@@ -35,7 +38,7 @@
 **           zero and saturated at +-2^62.  A ray with |o| >= 2^30 is out of
 **           range (TG_E_ARG).
 **
-** trav_exact.c instantiates it with exact rational comparisons (GMP).
+** trav_exact.c instantiates both with exact rational comparisons (GMP).
 */
 #include <math.h>
 #include <stdlib.h>
@@ -60,6 +63,11 @@
 #define TPOSINF INFINITY
 #define TDBL(c, x) (x)
 #include "trav_ordered.inc"
+#undef TNAME
+#undef TN
+#define TNAME tg_trav_thesis_double
+#define TN(x) hd_##x
+#include "trav_thesis.inc"
 #undef T
 #undef TSCALAR
 #undef TNAME
@@ -101,6 +109,11 @@ static int of_setup(float *of, float *df, const tg_ray *r) {
 #define TPOSINF INFINITY
 #define TDBL(c, x) ((double)(x))
 #include "trav_ordered.inc"
+#undef TNAME
+#undef TN
+#define TNAME tg_trav_thesis_float
+#define TN(x) hf_##x
+#include "trav_thesis.inc"
 #undef T
 #undef TSCALAR
 #undef TNAME
@@ -164,3 +177,8 @@ static int64_t fx_plane(const fx_ray *f, double p, int a) {
 #define TPOSINF INT64_MAX
 #define TDBL(c, x) ((double)(x) / FX_ONE / (c)->fx.m)
 #include "trav_ordered.inc"
+#undef TNAME
+#undef TN
+#define TNAME tg_trav_thesis_fixed
+#define TN(x) hx_##x
+#include "trav_thesis.inc"
