@@ -16,10 +16,10 @@
 ** Sorted levels make the build a single bottom-up pass over the sorted voxel
 ** codes (each level is the distinct parents of the one below, in order), and
 ** make first[] a prefix sum of popcounts.  Memory is 5 bytes per internal
-** node.  The model's descriptor is rebuilt on demand by
-** tg_svo_descriptor(), by binary search on a level's codes; the renderer
-** never needs it, so the codes themselves are kept only for that and for
-** the tests (8 more bytes per node, counted in tg_svo_bytes()).
+** node (4 for the level D-1 nodes' absent first[] aside).  The node codes,
+** needed only while building, are freed at the end of the build; the
+** model's descriptor of a node is found by walking down from the root, one
+** mask test and one rank per level (tg_svo_descriptor()).
 */
 #include <assert.h>
 #include <stdlib.h>
@@ -98,6 +98,10 @@ tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo 
   }
   /* 3. */
   assert(tg_svo_check(s));
+  for (unsigned d = 0; d < depth; d++) {
+    free(s->code[d]);
+    s->code[d] = NULL;
+  }
   *out = s;
   return TG_OK;
 }
@@ -143,22 +147,24 @@ uint64_t tg_svo_nodes(const tg_svo *s) {
 size_t tg_svo_bytes(const tg_svo *s) {
   size_t b = sizeof *s;
   for (unsigned d = 0; d < s->depth; d++)
-    b += s->count[d] * (1 + sizeof(uint64_t) + (d + 1 < s->depth ? sizeof(uint32_t) : 0));
+    b += s->count[d] * (1 + (d + 1 < s->depth ? sizeof(uint32_t) : 0));
   return b;
 }
 
+/* Walk from the root to the node: at each level the next octant must be a
+** non-empty child, found at first + rank. */
 int tg_svo_descriptor(const tg_svo *s, uint64_t code) {
   if (!fmt_morton_valid(code)) return -1;
   unsigned d = fmt_morton_depth(code);
-  if (d >= s->depth) return -1;
-  size_t lo = 0, hi = s->count[d];
-  while (lo < hi) {
-    size_t mid = lo + (hi - lo) / 2;
-    if (s->code[d][mid] < code) lo = mid + 1; else hi = mid;
+  if (d >= s->depth || s->count[0] == 0) return -1;
+  size_t idx = 0;
+  for (unsigned k = 1; k <= d; k++) {
+    unsigned oct = (unsigned)(code >> (3 * (d - k))) & 7u, m = s->mask[k - 1][idx];
+    if (!(m >> oct & 1)) return -1;
+    idx = s->first[k - 1][idx] + tg_rank8(m, oct);
   }
-  if (lo == s->count[d] || s->code[d][lo] != code) return -1;
   unsigned kind = d + 1 == s->depth ? 2u : 1u, desc = 0;
   for (unsigned o = 0; o < 8; o++)
-    if (s->mask[d][lo] >> o & 1) desc |= kind << (2 * o);
+    if (s->mask[d][idx] >> o & 1) desc |= kind << (2 * o);
   return (int)desc;
 }

@@ -11,7 +11,8 @@ struct tg_svo {
   size_t count[FMT_MORTON_MAX_DEPTH];         /* internal nodes per depth */
   uint8_t *mask[FMT_MORTON_MAX_DEPTH];        /* per depth: child masks */
   uint32_t *first[FMT_MORTON_MAX_DEPTH];      /* per depth < D-1: first child */
-  uint64_t *code[FMT_MORTON_MAX_DEPTH];       /* per depth: node codes */
+  uint64_t *code[FMT_MORTON_MAX_DEPTH];       /* per depth: node codes, during
+                                                 the build only (NULL after) */
 };
 
 #ifndef NDEBUG
