@@ -19,9 +19,11 @@
 ** shared order) holding about cfg->batch rays.  Jobs are listed unit by
 ** unit in turn (job 0 of every unit, then job 1, ...) and workers claim
 ** them in list order.  A finished job's reads wait in its buffer until
-** every earlier job of its unit has been appended to the trace writer; the
-** worker that completes the chain appends it (under the commit lock), so
-** the writer always sees a unit's rays in order whatever the threads did.
+** every earlier job of the list has been appended to the trace writer; one
+** worker at a time appends the finished jobs at the head of the list
+** (commit_ready), outside the lock that claims take, so the writer always
+** sees a unit's rays in order whatever the threads did, and rendering goes
+** on while it appends.
 ** A worker may run at most JOBS_AHEAD jobs past the oldest job not yet
 ** committed, which bounds the memory of waiting buffers; the buffers
 ** themselves are a ring of that many plus one, reused from job to job.
@@ -331,14 +333,11 @@ typedef struct render {
   size_t njobs;
   jbuf *ring;                /* ahead + 1 job buffers, reused */
   size_t nring;
-  size_t *unit_next;         /* per unit: index into jobs of its next job to commit */
-  size_t **unit_jobs;        /* per unit: its job indices in order */
-  size_t *unit_njobs;
-  size_t *unit_pos;          /* per unit: position in unit_jobs of the next commit */
   atomic_size_t next;        /* next job to claim */
   size_t committed_floor;    /* lowest job index not yet committed */
   size_t ahead;              /* claim limit past committed_floor */
-  pthread_mutex_t mu;        /* guards commits, done flags, err */
+  pthread_mutex_t mu;        /* guards claims, done flags, the floor, err */
+  pthread_mutex_t cmu;       /* held by the one worker that commits */
   pthread_cond_t cv;         /* signalled when committed_floor moves */
   tg_status err;
   fmt_status wst;
@@ -464,6 +463,44 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
   return TG_OK;
 }
 
+/* Append every finished job at the commit floor, in job order.  Jobs are
+** committed strictly in list order, which keeps each unit's rays in order
+** (a unit's jobs appear in the list in its ray order).  One worker at a
+** time commits, holding cmu but not mu, so the others go on rendering and
+** claiming while it appends.
+**   1. Become the committer, or leave it to the one there is.
+**   2. While the floor job is rendered: take it, append it outside mu,
+**      mark it committed, advance the floor, wake waiting claimers.
+**   3. After letting go of cmu, look once more: a job that finished while
+**      this worker held cmu found it taken and left its commit to us. */
+static void commit_ready(render *R, tg_reads *scratch) {
+  for (;;) {
+    /* 1. */
+    if (pthread_mutex_trylock(&R->cmu)) return;
+    /* 2. */
+    pthread_mutex_lock(&R->mu);
+    while (!R->err && R->committed_floor < R->njobs && R->jobs[R->committed_floor].done == 1) {
+      job *nx = &R->jobs[R->committed_floor];
+      pthread_mutex_unlock(&R->mu);
+      tg_status cs = commit_job(R, nx, scratch);
+      pthread_mutex_lock(&R->mu);
+      if (cs && !R->err) R->err = cs;
+      nx->b = NULL;
+      nx->done = 2;
+      R->committed_floor++;
+      pthread_cond_broadcast(&R->cv);
+    }
+    if (R->err) pthread_cond_broadcast(&R->cv);
+    pthread_mutex_unlock(&R->mu);
+    pthread_mutex_unlock(&R->cmu);
+    /* 3. */
+    pthread_mutex_lock(&R->mu);
+    int more = !R->err && R->committed_floor < R->njobs && R->jobs[R->committed_floor].done == 1;
+    pthread_mutex_unlock(&R->mu);
+    if (!more) return;
+  }
+}
+
 /* Worker: claim, render, then commit every job whose turn has come. */
 static void *worker(void *arg) {
   render *R = arg;
@@ -491,21 +528,8 @@ static void *worker(void *arg) {
     pthread_mutex_lock(&R->mu);
     if (st && !R->err) R->err = st;
     jb->done = 1;
-    /* Commit in unit order: for this job's unit, append while the next
-    ** job in line is done. */
-    unsigned u = jb->unit;
-    while (!R->err && R->unit_pos[u] < R->unit_njobs[u]) {
-      job *nx = &R->jobs[R->unit_jobs[u][R->unit_pos[u]]];
-      if (!nx->done) break;
-      tg_status cs = commit_job(R, nx, &scratch);
-      if (cs) R->err = cs;
-      nx->b = NULL;
-      nx->done = 2;
-      R->unit_pos[u]++;
-    }
-    while (R->committed_floor < R->njobs && R->jobs[R->committed_floor].done == 2) R->committed_floor++;
-    pthread_cond_broadcast(&R->cv);
     pthread_mutex_unlock(&R->mu);
+    commit_ready(R, &scratch);
   }
   free(rd.c);
   free(scratch.c);
@@ -517,10 +541,6 @@ static void *worker(void *arg) {
 static tg_status plan_jobs(render *R, unsigned batch) {
   const tiling *t = &R->t;
   const unsigned K = (t->assign == FMT_ASSIGN_OCTANT) ? 1 : t->K;
-  R->unit_jobs = calloc(t->K, sizeof *R->unit_jobs);
-  R->unit_njobs = calloc(t->K, sizeof *R->unit_njobs);
-  R->unit_pos = calloc(t->K, sizeof *R->unit_pos);
-  if (!R->unit_jobs || !R->unit_njobs || !R->unit_pos) return TG_E_NOMEM;
   job **per = calloc(K, sizeof *per);
   size_t *nper = calloc(K, sizeof *nper), total = 0;
   if (!per || !nper) { free(per); free(nper); return TG_E_NOMEM; }
@@ -555,16 +575,9 @@ static tg_status plan_jobs(render *R, unsigned batch) {
     R->jobs = calloc(total ? total : 1, sizeof *R->jobs);
     if (!R->jobs) st = TG_E_NOMEM;
   }
-  for (unsigned u = 0; u < K && !st; u++) {
-    R->unit_jobs[u] = malloc((nper[u] ? nper[u] : 1) * sizeof **R->unit_jobs);
-    if (!R->unit_jobs[u]) st = TG_E_NOMEM;
-  }
   for (size_t round = 0; !st && R->njobs < total; round++)
     for (unsigned u = 0; u < K; u++)
-      if (round < nper[u]) {
-        R->unit_jobs[u][R->unit_njobs[u]++] = R->njobs;
-        R->jobs[R->njobs++] = per[u][round];
-      }
+      if (round < nper[u]) R->jobs[R->njobs++] = per[u][round];
   for (unsigned u = 0; u < K; u++) free(per[u]);
   free(per);
   free(nper);
@@ -620,6 +633,7 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
   atomic_init(&R.reads, 0);
   atomic_init(&R.steps, 0);
   pthread_mutex_init(&R.mu, NULL);
+  pthread_mutex_init(&R.cmu, NULL);
   pthread_cond_init(&R.cv, NULL);
 
   /* 2. */
@@ -651,11 +665,8 @@ tg_status tg_render(const tg_svo *s, const tg_config *cfg, fmt_trace_writer *w, 
   }
   free(R.ring);
   free(R.jobs);
-  for (unsigned u = 0; u < R.t.K; u++) free(R.unit_jobs ? R.unit_jobs[u] : NULL);
-  free(R.unit_jobs);
-  free(R.unit_njobs);
-  free(R.unit_pos);
   pthread_mutex_destroy(&R.mu);
+  pthread_mutex_destroy(&R.cmu);
   pthread_cond_destroy(&R.cv);
   return st;
 }
