@@ -18,7 +18,8 @@
 **      project back to those pixel centres through worldToNDC, and
 **      worldToCamera must put the eye at the origin and the target on +z.
 **   4. Rejections: a missing file, a file that is not an EXR, truncated and
-**      corrupted copies of a good file, and EXR files written here with
+**      corrupted copies of a good file, copies whose data window claims
+**      more pixels than the file can hold, and EXR files written here with
 **      the C API that break one rule each (a channel missing or of the
 **      wrong type, an attribute missing or of the wrong type, an unknown
 **      version or projection, an out-of-range depth, a pixel breaking the
@@ -487,6 +488,24 @@ static int write_fake(const char *path, enum fault fault, int arg) {
   return ok;
 }
 
+/* Set the dataWindow of the EXR bytes b (n long) to (0, 0) - (x1, y1);
+** 0 when the attribute is not found. */
+static int patch_window(unsigned char *b, size_t n, int32_t x1, int32_t y1) {
+  static const char key[] = "dataWindow\0box2i";  /* name, type, both NUL-ended */
+  const size_t klen = sizeof key;                 /* with the type's NUL */
+  size_t i;
+  int k;
+  for (i = 0; i + klen + 20 <= n; i++) {
+    if (memcmp(b + i, key, klen) == 0) {
+      const uint32_t v[4] = {0, 0, (uint32_t)x1, (uint32_t)y1};
+      unsigned char *p = b + i + klen + 4;         /* past the int32 size */
+      for (k = 0; k < 16; k++) p[k] = (unsigned char)(v[k / 4] >> (8 * (k % 4)));
+      return 1;
+    }
+  }
+  return 0;
+}
+
 static void expect_reject(const char *name, img_status want) {
   img_frame *f = (img_frame *)&f;        /* must be reset to NULL */
   img_error err;
@@ -542,6 +561,34 @@ static void test_rejections(void) {
     T_CHECK(g == NULL);
   }
   free(bytes);
+  img_frame_free(f);
+
+  /* a header claiming more pixels than the file can hold is rejected before
+  ** the frame is allocated (the fuzzer's first find: a 25 GiB frame from a
+  ** 1 KB file).  A 4 x 3 file (one chunk of about 200 bytes) patched to
+  ** 32768 x 32768, whose chunk table alone outgrows the file, and to
+  ** 32768 x 3, whose one chunk would unpack beyond IMG_EXR_MAX_RATIO; the
+  ** most compressible frame the writer makes, all misses and 32768 wide
+  ** (about 950:1), still reads */
+  f = it_frame(4, 3, &m);
+  T_EQ_INT(img_exr_write(it_path("small.exr"), f, &m, NULL), IMG_OK);
+  img_frame_free(f);
+  bytes = it_slurp(it_path("small.exr"), &n);
+  if (T_CHECK(bytes && patch_window(bytes, n, 32767, 32767))) {
+    T_CHECK(it_spit(it_path("huge.exr"), bytes, n));
+    expect_reject("huge.exr", IMG_E_EXR);
+    T_CHECK(patch_window(bytes, n, 32767, 2));
+    T_CHECK(it_spit(it_path("wide.exr"), bytes, n));
+    expect_reject("wide.exr", IMG_E_FORMAT);
+  }
+  free(bytes);
+  f = NULL;
+  if (T_EQ_INT(img_frame_create(IMG_MAX_DIM, 16, &f), IMG_OK)) {
+    T_EQ_INT(img_exr_write(it_path("misses.exr"), f, &m, NULL), IMG_OK);
+    g = NULL;
+    T_EQ_INT(img_exr_read(it_path("misses.exr"), &g, NULL, &err), IMG_OK);
+    img_frame_free(g);
+  }
   img_frame_free(f);
 
   /* the fake builder without a fault reads back (NONE compression, extra

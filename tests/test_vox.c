@@ -25,6 +25,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -770,6 +771,41 @@ static void expect_open(const char *path, vox_status want, const char *what) {
   vox_scene_free(r);
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+#define VT_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VT_ASAN 1
+#endif
+#endif
+
+/* vox_scene_open(path) with the address space capped 2 GiB above its
+** current size, so that a regressed allocation blow-up fails the check
+** (VOX_E_NOMEM) instead of exhausting the machine.  Uncapped under
+** AddressSanitizer, whose shadow memory needs terabytes of address space. */
+static vox_status open_capped(const char *path, vox_error *e) {
+  vox_scene *r = NULL;
+#ifndef VT_ASAN
+  struct rlimit old, cap;
+  unsigned long pages = 0;
+  FILE *f = fopen("/proc/self/statm", "r");
+  int capped = f && fscanf(f, "%lu", &pages) == 1 && getrlimit(RLIMIT_AS, &old) == 0;
+  if (f) fclose(f);
+  if (capped) {
+    cap = old;
+    cap.rlim_cur = (rlim_t)pages * (rlim_t)sysconf(_SC_PAGESIZE) + ((rlim_t)2 << 30);
+    if (old.rlim_cur != RLIM_INFINITY && cap.rlim_cur > old.rlim_cur) cap.rlim_cur = old.rlim_cur;
+    capped = setrlimit(RLIMIT_AS, &cap) == 0;
+  }
+#endif
+  vox_status st = vox_scene_open(path, &r, e);
+#ifndef VT_ASAN
+  if (capped) setrlimit(RLIMIT_AS, &old);
+#endif
+  vox_scene_free(r);
+  return st;
+}
+
 static void test_reader_errors(void) {
   vox_mesh *m = load(MESHES "cube.off");
   if (!m) return;
@@ -814,6 +850,51 @@ static void test_reader_errors(void) {
     fclose(g);
     vox_scene *r = NULL;
     T_CHECK(vox_scene_open(bad, &r, NULL) != VOX_OK && r == NULL);
+  }
+  /* Corrupt lengths inside the grid, before its topology: the value of
+  ** the grid metadata "source" and the transform's type name claim
+  ** 1.75 GB.  The pre-check rejects both before OpenVDB would allocate
+  ** (fuzz_vdb's first find: 5 GB and 25 s to reject a 10 KB file). */
+  static const struct { const char *key; size_t klen; const char *what; } lens[] = {
+    {"\6\0\0\0source\6\0\0\0string", 20, "grid metadata"},
+    {"\30\0\0\0UniformScaleTranslateMap", 28, "grid transform"},
+  };
+  for (size_t i = 0; i < sizeof lens / sizeof lens[0]; i++) {
+    unsigned char *at = memmem(buf, n, lens[i].key, lens[i].klen);
+    if (!T_CHECK(at != NULL)) continue;
+    size_t o = (size_t)(at - buf) + (i == 0 ? lens[i].klen : 0);  /* the length */
+    unsigned char save[4];
+    memcpy(save, buf + o, 4);
+    memcpy(buf + o, "\0\0\0\x68", 4);
+    FILE *g = fopen(bad, "wb");
+    if (g) fwrite(buf, 1, n, g), fclose(g);
+    memcpy(buf + o, save, 4);
+    vox_scene *r = NULL;
+    vox_error e;
+    memset(&e, 0, sizeof e);
+    T_EQ_INT(vox_scene_open(bad, &r, &e), VOX_E_FORMAT);
+    T_CHECK(r == NULL && strstr(e.what, lens[i].what) != NULL);
+  }
+  /* The root's child count, 13 bytes into the topology (after the 144
+  ** bytes of the map: buffer count, background, tile count), claims 620
+  ** million children.  OpenVDB reads on past the end of the file without
+  ** noticing; the reader's stream throws at the first such read (fuzz_vdb:
+  ** 24 GB and the OOM killer for a 12 KB file). */
+  {
+    unsigned char *at = memmem(buf, n, "\30\0\0\0UniformScaleTranslateMap", 28);
+    size_t o = at ? (size_t)(at - buf) + 28 + 144 + 9 : 0;
+    if (T_CHECK(at != NULL && o + 4 <= n && buf[o] == 1 && buf[o + 1] == 0)) {
+      unsigned char save[4];
+      memcpy(save, buf + o, 4);
+      memcpy(buf + o, "\1\0\0\x25", 4);
+      FILE *g = fopen(bad, "wb");
+      if (g) fwrite(buf, 1, n, g), fclose(g);
+      memcpy(buf + o, save, 4);
+      vox_error e;
+      memset(&e, 0, sizeof e);
+      T_EQ_INT(open_capped(bad, &e), VOX_E_FORMAT);
+      T_CHECK(strstr(e.what, "past the end") != NULL);
+    }
   }
   vox_scene *r = NULL;
   vox_error e;

@@ -48,6 +48,17 @@
 ** readers accept every compression.  Default EXR_COMPRESSION_ZIP. */
 #define IMG_EXR_COMPRESSION EXR_COMPRESSION_ZIP
 
+/* The largest ratio of a chunk's unpacked size to its packed size that the
+** reader believes.  The header alone fixes the frame size, so without a
+** bound a damaged header of a few bytes could make the reader allocate and
+** clear a frame of up to 25 GiB that the file cannot fill.  Every chunk is
+** checked against this ratio before the frame is allocated, which caps the
+** frame at about IMG_EXR_MAX_RATIO times the file size.  No compression
+** OpenEXR offers comes near it on the six channels: deflate (ZIP, ZIPS, and
+** the lossless parts of PXR24 and DWAA/B) cannot exceed 1032:1, RLE 64:1,
+** PIZ about 400:1.  Default 4096; raising it only loosens the cap. */
+#define IMG_EXR_MAX_RATIO 4096u
+
 /* ------------------------------------------------------------------------ */
 /* Channels                                                                 */
 /* ------------------------------------------------------------------------ */
@@ -464,6 +475,30 @@ static img_status read_meta(exr_context_t ctx, const struct exr_io *io, img_meta
   return IMG_OK;
 }
 
+/* Before the frame exists: read every chunk's info (OpenEXR checks its
+** offset and leader against the file) and reject a chunk whose unpacked
+** size exceeds IMG_EXR_MAX_RATIO times its packed size. */
+static img_status check_chunks(exr_context_t ctx, const struct exr_io *io,
+                               const exr_attr_box2i_t *dw, img_error *err) {
+  exr_result_t rv;
+  int32_t lines;
+  int64_t y;
+  if ((rv = exr_get_scanlines_per_chunk(ctx, 0, &lines)))
+    return exr_fail(err, io, rv, "scanlines per chunk");
+  if (lines < 1) return exr_fail(err, io, EXR_ERR_CORRUPT_CHUNK, "scanlines per chunk");
+  for (y = dw->min.y; y <= dw->max.y; y += lines) {
+    exr_chunk_info_t ci;
+    if ((rv = exr_read_scanline_chunk_info(ctx, 0, (int)y, &ci)))
+      return exr_fail(err, io, rv, "chunk info");
+    if (ci.unpacked_size / IMG_EXR_MAX_RATIO > ci.packed_size)
+      return img_seterrf(err, IMG_E_FORMAT,
+                         "chunk at scanline %d: %llu bytes cannot unpack to %llu",
+                         (int)y, (unsigned long long)ci.packed_size,
+                         (unsigned long long)ci.unpacked_size);
+  }
+  return IMG_OK;
+}
+
 /* Decode every chunk into f (whose size is the data window's). */
 static exr_result_t read_chunks(exr_context_t ctx, const exr_attr_box2i_t *dw,
                                 img_frame *f, const char **step) {
@@ -521,8 +556,10 @@ static exr_result_t read_chunks(exr_context_t ctx, const exr_attr_box2i_t *dw,
 **   2. Structure: one scanline part, a data window within IMG_MAX_DIM.
 **   3. Channels: each of the six present with its type, unsampled.
 **   4. Attributes: octrace.version first, then the others, range-checked.
-**   5. Decode the pixels; derive face (UNKNOWN on hits, NONE on misses).
-**   6. Check the frame rules against the metadata.
+**   5. Chunks: each one's info readable and its unpacked size within
+**      IMG_EXR_MAX_RATIO of its packed size, before any pixel memory.
+**   6. Decode the pixels; derive face (UNKNOWN on hits, NONE on misses).
+**   7. Check the frame rules against the metadata.
 */
 img_status img_exr_read(const char *path, img_frame **out, img_meta *m,
                         img_error *err) {
@@ -614,7 +651,9 @@ img_status img_exr_read(const char *path, img_frame **out, img_meta *m,
 
   if ((st = read_meta(ctx, &io, &meta, err))) goto done;             /* 4 */
 
-  st = img_frame_create((uint32_t)w, (uint32_t)h, &f);               /* 5 */
+  if ((st = check_chunks(ctx, &io, &dw, err))) goto done;            /* 5 */
+
+  st = img_frame_create((uint32_t)w, (uint32_t)h, &f);               /* 6 */
   if (st) {
     img_seterr(err, st, "frame");
     goto done;
@@ -624,7 +663,7 @@ img_status img_exr_read(const char *path, img_frame **out, img_meta *m,
     f->face[n] = isinf(f->z[n]) && f->z[n] > 0 ? IMG_FACE_NONE : IMG_FACE_UNKNOWN;
   }
 
-  if (img_frame_check(f, &meta, err) != IMG_OK)                      /* 6 */
+  if (img_frame_check(f, &meta, err) != IMG_OK)                      /* 7 */
     st = as_format(err, "pixels");
   goto done;
 

@@ -38,6 +38,8 @@ const char *vox_strerror(vox_status s) {
 }
 
 static vox_status vfail(vox_error *err, vox_status s, int e, const char *fmt,
+                        va_list ap) __attribute__((format(printf, 4, 0)));
+static vox_status vfail(vox_error *err, vox_status s, int e, const char *fmt,
                         va_list ap) {
   if (err) {
     err->status = s;

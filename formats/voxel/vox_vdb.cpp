@@ -8,6 +8,26 @@
 ** never cross the C boundary: each entry point catches everything and
 ** returns VOX_E_VDB with the exception's message.
 **
+** Reading goes through a std::ifstream whose failbit and badbit throw.
+** OpenVDB does not check its reads: past the end of a damaged file it goes
+** on with whatever its variables held, and a corrupt child count then made
+** it allocate node after node, 24 GB from a 10 KB file, until the kernel
+** killed the process.  With the stream throwing, the first read past the
+** end ends the decode.  io::File keeps its stream private, so StreamReader
+** below does what io::File::readGrid(name) does, on our stream.
+**
+** OpenVDB also trusts the lengths inside a metadata table (file and grid
+** metadata) and reads a typed value by its type's size whatever length
+** the file declares, so one wrong length shifts everything after it and
+** later lengths come from the wrong bytes: a 10 KB file once made it build
+** strings of 1.7 GB (5 GB in all, 25 s).  StreamReader therefore walks
+** every metadata table, and the grid's transform type name, just before
+** OpenVDB reads them, as OpenVDB will read them, and refuses a length that
+** runs past the grid's block offset (the file's end for the file
+** metadata) or a typed value whose length is not its type's size.  What
+** OpenVDB reads after that (the tree) is left to the throwing stream;
+** sizes inside the tree's compressed blocks are still trusted by OpenVDB.
+**
 ** Writing goes to a std::ostringstream through a small io::Archive
 ** subclass, so that the file is written with grid offsets ("seekable", as
 ** io::File writes it) but to memory; the C caller then replaces the random
@@ -18,11 +38,16 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <ios>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/Archive.h>
+#include <openvdb/io/GridDescriptor.h>
 
 #include "fmt.h"
 #include "vox_int.h"
@@ -50,6 +75,159 @@ class MemArchive : public openvdb::io::Archive {
 public:
   void writeTo(std::ostream &os, const openvdb::GridCPtrVec &grids) const {
     Archive::write(os, grids, /*seekable=*/true, openvdb::MetaMap());
+  }
+};
+
+/* A file that breaks a rule StreamReader checks (VOX_E_FORMAT). */
+struct FormatError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/*
+** Reads one grid as io::File::readGrid(name) does, on a stream the caller
+** owns (see the file header):
+**   1. the header, then the stream tagged with the file's format version,
+**      library version and compression, as io::File::open tags its own;
+**   2. the file metadata (checked, read, dropped) and every grid
+**      descriptor; a file written with grid offsets is read descriptor by
+**      descriptor, skipping each grid, one without them grid by grid;
+**   3. the first grid whose name is `name` (a null pointer when none),
+**      read at its offset.  An instance (a grid sharing another grid's
+**      tree) is refused; the pre-check of vox_scene.c rejects such files
+**      already, and no octrace writer makes them.
+** Every grid's header (compression flags, metadata, transform type name)
+** is checked before OpenVDB reads the grid.
+*/
+class StreamReader : public openvdb::io::Archive {
+public:
+  openvdb::GridBase::Ptr read(std::istream &is, const std::string &name) {
+    /* 1. */
+    is.seekg(0, std::ios_base::end);
+    size_ = (uint64_t)is.tellg();
+    is.seekg(0);
+    readHeader(is);
+    meta_.reset(new openvdb::io::StreamMetadata);
+    meta_->setSeekable(inputHasGridOffsets());
+    openvdb::io::setStreamMetadataPtr(is, meta_, /*transfer=*/false);
+    setFormatVersion(is);
+    setLibraryVersion(is);
+    setDataCompression(is);
+    /* 2. */
+    const std::streampos meta = is.tellg();
+    check_meta(is, size_, "file metadata");
+    is.seekg(meta);
+    openvdb::MetaMap().readMeta(is);
+    const int32_t n = readGridCount(is);
+    for (int32_t i = 0; i < n; i++) {
+      Entry e;
+      e.grid = e.gd.read(is);
+      if (inputHasGridOffsets()) {
+        e.gd.seekToEnd(is);
+      } else {
+        check_grid(is, size_);
+        readGrid(e.grid, e.gd, is);
+      }
+      entries_.push_back(e);
+    }
+    /* 3. */
+    const Entry *want = find(name);
+    if (!want) return nullptr;
+    if (want->gd.isInstance())
+      OPENVDB_THROW(openvdb::IoError, "grid " << name << " is an instance of another grid");
+    return load(is, *want);
+  }
+
+private:
+  struct Entry {
+    openvdb::io::GridDescriptor gd;
+    openvdb::GridBase::Ptr grid;    /* empty, or read already (no offsets) */
+  };
+  openvdb::io::StreamMetadata::Ptr meta_;   /* tags the stream while reading */
+  std::vector<Entry> entries_;
+  uint64_t size_ = 0;                       /* bytes in the file */
+
+  static uint32_t u32(std::istream &is) {
+    unsigned char b[4];
+    is.read(reinterpret_cast<char *>(b), 4);
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+  }
+  /* Fail unless n more bytes lie before offset end. */
+  static void need(std::istream &is, uint64_t end, uint64_t n, const char *what) {
+    const uint64_t pos = (uint64_t)is.tellg();
+    if (pos > end || n > end - pos)
+      throw FormatError(std::string(what) + ": " + std::to_string(n) + " bytes at byte " +
+                        std::to_string(pos) + " run past byte " + std::to_string(end));
+  }
+  /* A uint32-length field: checked, then read into *out or skipped. */
+  static void field(std::istream &is, uint64_t end, const char *what, std::string *out) {
+    need(is, end, 4, what);
+    const uint32_t len = u32(is);
+    need(is, end, len, what);
+    if (out) {
+      out->assign(len, '\0');
+      if (len) is.read(&(*out)[0], len);
+    } else {
+      is.seekg(len, std::ios_base::cur);
+    }
+  }
+  /* Walk the metadata table at the stream's position as MetaMap::readMeta
+  ** reads it (count; per entry name, type, uint32 length, value): every
+  ** length before end, every registered type but string with the length
+  ** of its value, every bool 0 or 1 (OpenVDB copies the byte as a bool,
+  ** undefined behaviour for any other value). */
+  static void check_meta(std::istream &is, uint64_t end, const char *what) {
+    need(is, end, 4, what);
+    const uint32_t n = u32(is);
+    std::string key, type;
+    for (uint32_t i = 0; i < n; i++) {
+      field(is, end, what, &key);
+      field(is, end, what, &type);
+      need(is, end, 4, what);
+      const uint32_t len = u32(is);
+      need(is, end, len, what);
+      if (type != "string" && openvdb::Metadata::isRegisteredType(type)) {
+        const openvdb::Index32 want = openvdb::Metadata::createMetadata(type)->size();
+        if (len != want)
+          throw FormatError(std::string(what) + " '" + key.substr(0, 64) + "': " +
+                            std::to_string(len) + " bytes for a " + type + " of " +
+                            std::to_string(want));
+      }
+      if (type == "bool" && len == 1) {
+        const int b = is.get();
+        if (b > 1)
+          throw FormatError(std::string(what) + " '" + key.substr(0, 64) + "': bool value " +
+                            std::to_string(b));
+        continue;
+      }
+      is.seekg(len, std::ios_base::cur);
+    }
+  }
+  /* Check the grid header at the stream's position (Archive::readGrid's
+  ** order: compression flags, metadata, transform) against end, and go
+  ** back. */
+  void check_grid(std::istream &is, uint64_t end) const {
+    const std::streampos start = is.tellg();
+    if (fileVersion() >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) {
+      need(is, end, 4, "grid compression");
+      is.seekg(4, std::ios_base::cur);
+    }
+    check_meta(is, end, "grid metadata");
+    if (fileVersion() >= openvdb::OPENVDB_FILE_VERSION_GRID_INSTANCING)
+      field(is, end, "grid transform", nullptr);
+    is.seekg(start);
+  }
+
+  const Entry *find(const std::string &name) const {
+    for (const Entry &e : entries_)
+      if (e.gd.gridName() == name) return &e;
+    return nullptr;
+  }
+  openvdb::GridBase::Ptr load(std::istream &is, const Entry &e) const {
+    if (!inputHasGridOffsets()) return e.grid;
+    e.gd.seekToGrid(is);
+    check_grid(is, (uint64_t)e.gd.getBlockPos());
+    readGrid(e.grid, e.gd, is);
+    return e.grid;
   }
 };
 
@@ -171,7 +349,8 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
 
 /*
 ** Decode:
-**   1. open the file, find grid "voxels", require a BoolGrid;
+**   1. read the file through a stream that throws on a failed read (see
+**      the file header), find grid "voxels", require a BoolGrid;
 **   2. read and type-check the metadata; depth in 1..21;
 **   3. collect the active voxels (leaf by leaf, plus any active tiles),
 **      each checked to lie in [0, 2^D)^3, into a brick table, then sort;
@@ -180,14 +359,12 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
 vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *hash,
                   vox_error *err) {
   /* 1. */
-  openvdb::io::File file(path);
-  file.open(false);
-  if (!file.hasGrid(GRID_NAME)) {
-    file.close();
-    return vox_fail(err, VOX_E_FORMAT, "no grid named '%s'", GRID_NAME);
-  }
-  openvdb::GridBase::Ptr base = file.readGrid(GRID_NAME);
-  file.close();
+  std::ifstream is(path, std::ios_base::in | std::ios_base::binary);
+  if (!is) return vox_fail(err, VOX_E_VDB, "cannot open for reading");
+  is.exceptions(std::ios_base::failbit | std::ios_base::badbit);
+  StreamReader reader;
+  openvdb::GridBase::Ptr base = reader.read(is, GRID_NAME);
+  if (!base) return vox_fail(err, VOX_E_FORMAT, "no grid named '%s'", GRID_NAME);
   openvdb::BoolGrid::Ptr grid = openvdb::gridPtrCast<openvdb::BoolGrid>(base);
   if (!grid)
     return vox_fail(err, VOX_E_FORMAT, "grid '%s' has type %s, not BoolGrid", GRID_NAME,
@@ -355,6 +532,12 @@ extern "C" vox_status vox_vdb_decode(const char *path, vox_scene *s, uint64_t *c
   } catch (const std::bad_alloc &) {
     vox_bset_clear(&s->set);
     return vox_fail(err, VOX_E_NOMEM, "reading the grid (or a corrupt size field)");
+  } catch (const std::ios_base::failure &) {
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_FORMAT, "corrupt grid: OpenVDB read past the end of the file");
+  } catch (const FormatError &e) {
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_FORMAT, "corrupt OpenVDB file: %s", e.what());
   } catch (const std::exception &e) {
     vox_bset_clear(&s->set);
     return fail_exc(err, "reading", e.what());

@@ -1,25 +1,46 @@
-# tests/fuzz: one fuzz target per decoder (fuzz_trace.c), and replay
-# drivers that run each target over its committed corpus under ctest.
+# tests/fuzz: one fuzz target per decoder and parser, and replay drivers
+# that run each target over its committed corpus under ctest.
 #
-# With -DOCTRACE_FUZZ=ON and clang (CC=clang CXX=clang++), the libFuzzer
-# executables fuzz_trace and fuzz_records are built too:
+#   fuzz_trace    trace reader, whole files (fuzz_trace.c, FUZZ_TRACE)
+#   fuzz_records  record layer past the checksums (fuzz_trace.c, FUZZ_RECORDS)
+#   fuzz_exr      EXR frame reader, formats/image (fuzz_exr.c)
+#   fuzz_vdb      scene reader, formats/voxel (fuzz_vdb.c)
+#
+# octrace_fuzz(NAME SOURCE LIBRARY CORPUS...) builds NAME_replay (SOURCE +
+# replay.c, a plain main) in build/tests and registers it with ctest over
+# the CORPUS paths; with -DOCTRACE_FUZZ=ON and clang (CC=clang
+# CXX=clang++) it also builds the libFuzzer executable NAME in build/bin:
 #   build/bin/fuzz_trace -max_total_time=300 tests/fuzz/corpus/trace
-foreach(t trace records)
-  string(TOUPPER ${t} T)
-  add_executable(fuzz_${t}_replay fuzz_trace.c replay.c)
-  target_compile_definitions(fuzz_${t}_replay PRIVATE FUZZ_${T})
-  target_include_directories(fuzz_${t}_replay PRIVATE ${CMAKE_SOURCE_DIR}/formats)
-  target_link_libraries(fuzz_${t}_replay PRIVATE octrace_fmt octrace_warnings)
-  set_target_properties(fuzz_${t}_replay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+#   build/bin/fuzz_vdb -rss_limit_mb=2048 -malloc_limit_mb=1024 DIR
+# SOURCE is compiled with NAME upper-cased defined (FUZZ_TRACE, ...), which
+# selects the entry point of a file holding several.
+function(octrace_fuzz name src lib)
+  string(TOUPPER ${name} sel)
+  set(exes ${name}_replay)
   if(OCTRACE_FUZZ)
-    add_executable(fuzz_${t} fuzz_trace.c)
-    target_compile_definitions(fuzz_${t} PRIVATE FUZZ_${T})
-    target_include_directories(fuzz_${t} PRIVATE ${CMAKE_SOURCE_DIR}/formats)
-    target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(fuzz_${t} PRIVATE octrace_fmt octrace_warnings)
+    list(APPEND exes ${name})
   endif()
-endforeach()
-add_test(NAME fuzz_trace_replay COMMAND fuzz_trace_replay
-  ${CMAKE_CURRENT_SOURCE_DIR}/corpus/trace ${CMAKE_SOURCE_DIR}/tests/golden/trace)
-add_test(NAME fuzz_records_replay COMMAND fuzz_records_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/records)
+  foreach(exe ${exes})
+    add_executable(${exe} ${src})
+    target_compile_definitions(${exe} PRIVATE ${sel})
+    target_include_directories(${exe} PRIVATE ${CMAKE_SOURCE_DIR}/formats)
+    target_link_libraries(${exe} PRIVATE ${lib} octrace_warnings)
+  endforeach()
+  target_sources(${name}_replay PRIVATE replay.c)
+  set_target_properties(${name}_replay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${name}_replay COMMAND ${name}_replay ${ARGN})
+  if(OCTRACE_FUZZ)
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endif()
+endfunction()
+
+set(corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+octrace_fuzz(fuzz_trace fuzz_trace.c octrace_fmt ${corpus}/trace ${CMAKE_SOURCE_DIR}/tests/golden/trace)
+octrace_fuzz(fuzz_records fuzz_trace.c octrace_fmt ${corpus}/records)
+if(TARGET octrace_img)
+  octrace_fuzz(fuzz_exr fuzz_exr.c octrace_img ${corpus}/exr)
+endif()
+if(TARGET octrace_vox)
+  octrace_fuzz(fuzz_vdb fuzz_vdb.c octrace_vox ${corpus}/vdb)
+endif()

@@ -7,13 +7,33 @@
 ** corpus, crash reproducers included, into a plain ctest regression test
 ** that needs no clang.  Under the sanitizer build it checks memory errors
 ** too.  Prints "N passed, 0 failed" (an input passes by not crashing).
+**
+** The corpus holds inputs that once made a reader allocate without bound
+** (fuzz_vdb: 24 GB from 12 KB).  So that such a regression fails as an
+** allocation error instead of exhausting the machine, the address space
+** is capped at REPLAY_AS_LIMIT, except under AddressSanitizer, whose
+** shadow memory reserves terabytes of it.
 */
 #include <dirent.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+
+/* Address-space cap of a replay run.  Default 4 GiB: 20 times what the
+** hungriest replay needs on the committed corpus (fuzz_vdb_replay runs in
+** 200 MiB, OpenVDB and TBB threads included, and fails at 100 MiB). */
+#define REPLAY_AS_LIMIT ((rlim_t)4 << 30)
+
+#if defined(__SANITIZE_ADDRESS__)
+#define REPLAY_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define REPLAY_ASAN 1
+#endif
+#endif
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -53,6 +73,13 @@ static void run_path(const char *path) {
 }
 
 int main(int argc, char **argv) {
+#ifndef REPLAY_ASAN
+  struct rlimit rl;
+  if (getrlimit(RLIMIT_AS, &rl) == 0 && rl.rlim_cur > REPLAY_AS_LIMIT) {
+    rl.rlim_cur = REPLAY_AS_LIMIT;
+    setrlimit(RLIMIT_AS, &rl);
+  }
+#endif
   for (int i = 1; i < argc; i++) run_path(argv[i]);
   if (!runs) { fprintf(stderr, "replay: no inputs\n"); return 1; }
   printf("%lu passed, 0 failed\n", runs);

@@ -1,0 +1,88 @@
+/*
+** fuzz_vdb.c: libFuzzer target for the scene reader (vox_scene_open).
+**
+** The input is a whole .vdb file, handed to the reader through a memfd
+** (fuzz_memfd.h).  It runs the reader's container pre-check (header, file
+** metadata and grid descriptors against the file size), then OpenVDB's
+** grid reader inside the adapter (vox_vdb.cpp), our metadata, bounds and
+** transform checks, and the recomputed voxel count and hash.  The seed
+** corpus (corpus/vdb) holds small scenes written by build/bin/voxelize
+** and damaged copies of them.
+**
+** OpenVDB trusts the sizes stored inside a grid; a corrupt one can make it
+** ask for a huge buffer.  Run the fuzzer with -rss_limit_mb=2048
+** -malloc_limit_mb=1024 so that such a request is reported at once.
+**
+** One leak is OpenVDB's and is suppressed (__lsan_default_suppressions
+** below, read by LeakSanitizer in the libFuzzer and the sanitizer builds):
+** RootNode::readTopology (openvdb/tree/RootNode.h, OpenVDB 10.0) allocates
+** each child of the root with new and inserts it into the root's table only
+** after the child's readTopology returns; when that throws on corrupt data
+** (e.g. "Expected to read a 4096-byte chunk"), the child and everything
+** below it are lost, about 330 KB per failed read.  The adapter catches the
+** exception but cannot reach the pointer.  The reproducer is
+** corpus/vdb/octa-d2.flip-zip.vdb.
+**
+** Rejecting the input is the normal outcome.  A scene the reader accepts
+** must keep the reader's promises, checked here:
+**   1. depth in 1..VOX_MAX_DEPTH and a finite, positive root cube;
+**   2. vox_scene_codes() yields voxel_count codes, strictly ascending, each
+**      a valid Morton code of the scene's depth, each reported occupied by
+**      vox_scene_contains();
+**   3. the codes hash to vox_scene_hash() (the stored hash, which the
+**      reader compared with its own).
+** replay.c runs the same function over the committed corpus under ctest.
+*/
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+#include "fmt.h"
+#include "fuzz_memfd.h"
+#include "vox.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+const char *__lsan_default_suppressions(void);
+
+/* LeakSanitizer's suppressions: only the leak of OpenVDB's RootNode
+** described above (every frame of its stacks is below that function). */
+const char *__lsan_default_suppressions(void) {
+  return "leak:openvdb::*::tree::RootNode<*>::readTopology\n";
+}
+
+/* Abort unless the accepted scene s keeps steps 1 to 3 above. */
+static void check_scene(const vox_scene *s) {
+  unsigned D = vox_scene_depth(s);
+  double origin[3], edge;
+  vox_scene_root(s, origin, &edge);
+  if (D < 1 || D > VOX_MAX_DEPTH || !isfinite(edge) || !(edge > 0)) abort();   /* 1 */
+  uint64_t *codes = NULL;
+  size_t n = 0;
+  if (vox_scene_codes(s, &codes, &n) != VOX_OK) abort();                     /* 2 */
+  if (n != vox_scene_voxel_count(s)) abort();
+  for (size_t i = 0; i < n; i++) {
+    uint32_t x, y, z;
+    if (!fmt_morton_valid(codes[i]) || fmt_morton_depth(codes[i]) != D) abort();
+    if (i > 0 && codes[i - 1] >= codes[i]) abort();
+    fmt_morton_decode(codes[i], &x, &y, &z);
+    if (!vox_scene_contains(s, x, y, z)) abort();
+  }
+  if (vox_hash_codes(codes, n) != vox_scene_hash(s)) abort();                /* 3 */
+  free(codes);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+  fuzz_memfd mf;
+  vox_scene *s = NULL;
+  vox_error e;
+  fuzz_memfd_open(&mf, "fuzz_vdb", data, size);
+  if (vox_scene_open(mf.path, &s, &e) == VOX_OK) {
+    if (!s) abort();
+    check_scene(s);
+  } else if (s) {
+    abort();                     /* a failed open must not hand out a scene */
+  }
+  vox_scene_free(s);
+  fuzz_memfd_close(&mf);
+  return 0;
+}
