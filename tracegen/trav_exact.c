@@ -124,8 +124,7 @@ static inline xt xt_plane(double p, int a) {
 }
 
 #define T xt
-#define TNAME tg_trav_ordered_exact
-#define TN(x) oq_##x
+#define TPREC exact
 #define TCTX_FIELDS xray xr;
 #define TSETUP(c, r) xr_setup(&(c)->xr, r)
 #define TTEARDOWN(c) xr_teardown(&(c)->xr)
@@ -137,9 +136,4 @@ static inline xt xt_plane(double p, int a) {
 #define TNEGINF XT_NEGINF
 #define TPOSINF XT_POSINF
 #define TDBL(c, x) xr_dbl(&(c)->xr, x)
-#include "trav_ordered.inc"
-#undef TNAME
-#undef TN
-#define TNAME tg_trav_thesis_exact
-#define TN(x) hq_##x
-#include "trav_thesis.inc"
+#include "trav_instantiate.inc"

@@ -24,7 +24,7 @@
 ** Each traversal is written once, ordered in trav_ordered.inc and thesis in
 ** trav_thesis.inc, over the plane-time arithmetic of a precision.  This
 ** file defines each precision's macros once and instantiates both templates
-** under them (TNAME and TN are redefined between the two):
+** under them through trav_instantiate.inc:
 **
 **   double  t = (p - o) / d, one subtraction and one correctly rounded
 **           division in double per plane.
@@ -49,8 +49,7 @@
 /* ---------------------------------------------------------------- double */
 #define T double
 #define TSCALAR 1
-#define TNAME tg_trav_ordered_double
-#define TN(x) od_##x
+#define TPREC double
 #define TCTX_FIELDS
 #define TSETUP(c, r) 0
 #define TTEARDOWN(c) ((void)0)
@@ -62,27 +61,7 @@
 #define TNEGINF (-INFINITY)
 #define TPOSINF INFINITY
 #define TDBL(c, x) (x)
-#include "trav_ordered.inc"
-#undef TNAME
-#undef TN
-#define TNAME tg_trav_thesis_double
-#define TN(x) hd_##x
-#include "trav_thesis.inc"
-#undef T
-#undef TSCALAR
-#undef TNAME
-#undef TN
-#undef TCTX_FIELDS
-#undef TSETUP
-#undef TTEARDOWN
-#undef TMOVING
-#undef TINSIDE
-#undef TPLANE
-#undef TCMP
-#undef TZERO
-#undef TNEGINF
-#undef TPOSINF
-#undef TDBL
+#include "trav_instantiate.inc"
 
 /* ---------------------------------------------------------------- float */
 static int of_setup(float *of, float *df, const tg_ray *r) {
@@ -95,8 +74,7 @@ static int of_setup(float *of, float *df, const tg_ray *r) {
 }
 #define T float
 #define TSCALAR 1
-#define TNAME tg_trav_ordered_float
-#define TN(x) of_##x
+#define TPREC float
 #define TCTX_FIELDS float of[3], df[3];
 #define TSETUP(c, r) of_setup((c)->of, (c)->df, r)
 #define TTEARDOWN(c) ((void)0)
@@ -108,27 +86,7 @@ static int of_setup(float *of, float *df, const tg_ray *r) {
 #define TNEGINF (-INFINITY)
 #define TPOSINF INFINITY
 #define TDBL(c, x) ((double)(x))
-#include "trav_ordered.inc"
-#undef TNAME
-#undef TN
-#define TNAME tg_trav_thesis_float
-#define TN(x) hf_##x
-#include "trav_thesis.inc"
-#undef T
-#undef TSCALAR
-#undef TNAME
-#undef TN
-#undef TCTX_FIELDS
-#undef TSETUP
-#undef TTEARDOWN
-#undef TMOVING
-#undef TINSIDE
-#undef TPLANE
-#undef TCMP
-#undef TZERO
-#undef TNEGINF
-#undef TPOSINF
-#undef TDBL
+#include "trav_instantiate.inc"
 
 /* ---------------------------------------------------------------- fixed */
 #define FX_ONE 4294967296.0                  /* 2^32: Q31.32 */
@@ -162,8 +120,7 @@ static int64_t fx_plane(const fx_ray *f, double p, int a) {
 
 #define T int64_t
 #define TSCALAR 1
-#define TNAME tg_trav_ordered_fixed
-#define TN(x) ox_##x
+#define TPREC fixed
 #define TCTX_FIELDS fx_ray fx;
 #define TSETUP(c, r) fx_setup(&(c)->fx, r)
 #define TTEARDOWN(c) ((void)0)
@@ -176,9 +133,4 @@ static int64_t fx_plane(const fx_ray *f, double p, int a) {
 #define TNEGINF INT64_MIN
 #define TPOSINF INT64_MAX
 #define TDBL(c, x) ((double)(x) / FX_ONE / (c)->fx.m)
-#include "trav_ordered.inc"
-#undef TNAME
-#undef TN
-#define TNAME tg_trav_thesis_fixed
-#define TN(x) hx_##x
-#include "trav_thesis.inc"
+#include "trav_instantiate.inc"
