@@ -50,7 +50,8 @@ target_link_libraries(voxelize PRIVATE octrace_vox octrace_warnings)
 
 # ---- tests (sources in tests/, registered here next to the module) ----
 # test_vox      library tests; the naive reference (vox_ref.cpp) and the
-#               bad-file writer (vox_badvdb.cpp) are C++ test helpers
+#               bad-file writer (vox_badvdb.cpp) are C++ test helpers;
+#               lsan_openvdb.c suppresses a leak inside OpenVDB's reader
 # test_vox_cli  runs build/bin/voxelize
 # Catalogue meshes are extracted into the build tree, not the user's cache.
 set(OCTRACE_VOX_TESTDIR ${PROJECT_SOURCE_DIR}/tests)
@@ -59,7 +60,8 @@ set(OCTRACE_VOX_TESTENV OCTRACE_CACHE=${CMAKE_BINARY_DIR}/test-cache)
 add_executable(test_vox
   ${OCTRACE_VOX_TESTDIR}/test_vox.c
   ${OCTRACE_VOX_TESTDIR}/vox_ref.cpp
-  ${OCTRACE_VOX_TESTDIR}/vox_badvdb.cpp)
+  ${OCTRACE_VOX_TESTDIR}/vox_badvdb.cpp
+  ${OCTRACE_VOX_TESTDIR}/lsan_openvdb.c)
 target_include_directories(test_vox PRIVATE ${OCTRACE_VOX_TESTDIR})
 target_compile_definitions(test_vox PRIVATE
   OCTRACE_TESTDATA="${OCTRACE_VOX_TESTDIR}" OCTRACE_BINDIR="${CMAKE_BINARY_DIR}/bin")

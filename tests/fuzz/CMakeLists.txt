@@ -6,13 +6,13 @@
 #   fuzz_exr      EXR frame reader, formats/image (fuzz_exr.c)
 #   fuzz_vdb      scene reader, formats/voxel (fuzz_vdb.c)
 #
-# octrace_fuzz(NAME SOURCE LIBRARY CORPUS...) builds NAME_replay (SOURCE +
-# replay.c, a plain main) in build/tests and registers it with ctest over
-# the CORPUS paths; with -DOCTRACE_FUZZ=ON and clang (CC=clang
+# octrace_fuzz(NAME SOURCES LIBRARY CORPUS...) builds NAME_replay (SOURCES,
+# a ;-list, + replay.c, a plain main) in build/tests and registers it with
+# ctest over the CORPUS paths; with -DOCTRACE_FUZZ=ON and clang (CC=clang
 # CXX=clang++) it also builds the libFuzzer executable NAME in build/bin:
 #   build/bin/fuzz_trace -max_total_time=300 tests/fuzz/corpus/trace
 #   build/bin/fuzz_vdb -rss_limit_mb=2048 -malloc_limit_mb=1024 DIR
-# SOURCE is compiled with NAME upper-cased defined (FUZZ_TRACE, ...), which
+# SOURCES are compiled with NAME upper-cased defined (FUZZ_TRACE, ...), which
 # selects the entry point of a file holding several.
 function(octrace_fuzz name src lib)
   string(TOUPPER ${name} sel)
@@ -42,5 +42,6 @@ if(TARGET octrace_img)
   octrace_fuzz(fuzz_exr fuzz_exr.c octrace_img ${corpus}/exr)
 endif()
 if(TARGET octrace_vox)
-  octrace_fuzz(fuzz_vdb fuzz_vdb.c octrace_vox ${corpus}/vdb)
+  octrace_fuzz(fuzz_vdb "fuzz_vdb.c;${CMAKE_SOURCE_DIR}/tests/lsan_openvdb.c" octrace_vox
+    ${corpus}/vdb)
 endif()

@@ -13,15 +13,9 @@
 ** ask for a huge buffer.  Run the fuzzer with -rss_limit_mb=2048
 ** -malloc_limit_mb=1024 so that such a request is reported at once.
 **
-** One leak is OpenVDB's and is suppressed (__lsan_default_suppressions
-** below, read by LeakSanitizer in the libFuzzer and the sanitizer builds):
-** RootNode::readTopology (openvdb/tree/RootNode.h, OpenVDB 10.0) allocates
-** each child of the root with new and inserts it into the root's table only
-** after the child's readTopology returns; when that throws on corrupt data
-** (e.g. "Expected to read a 4096-byte chunk"), the child and everything
-** below it are lost, about 330 KB per failed read.  The adapter catches the
-** exception but cannot reach the pointer.  The reproducer is
-** corpus/vdb/octa-d2.flip-zip.vdb.
+** One leak is OpenVDB's and is suppressed by tests/lsan_openvdb.c, linked
+** into both executables (RootNode::readTopology loses a child node when
+** the child's read throws).
 **
 ** Rejecting the input is the normal outcome.  A scene the reader accepts
 ** must keep the reader's promises, checked here:
@@ -42,13 +36,6 @@
 #include "vox.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
-const char *__lsan_default_suppressions(void);
-
-/* LeakSanitizer's suppressions: only the leak of OpenVDB's RootNode
-** described above (every frame of its stacks is below that function). */
-const char *__lsan_default_suppressions(void) {
-  return "leak:openvdb::*::tree::RootNode<*>::readTopology\n";
-}
 
 /* Abort unless the accepted scene s keeps steps 1 to 3 above. */
 static void check_scene(const vox_scene *s) {
