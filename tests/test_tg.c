@@ -21,6 +21,7 @@
 
 #include "t.h"
 #include "tg.h"
+#include "tg_check.h"
 
 static int cmp_u64(const void *a, const void *b) {
   uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
@@ -328,33 +329,8 @@ static void test_render(void) {
       fmt_trace_reader *r;
       fmt_error e;
       if (!T_EQ_INT(fmt_tr_open(path[1], &r, &e), FMT_OK)) continue;
-      fmt_decoder *dec = fmt_decoder_create();
-      int bad = 0;
-      static uint64_t reads[100000], mine[100000];
-      for (unsigned u = 0; u < K; u++) {
-        T_EQ_U64(fmt_tr_unit_stats(r, u)->rays, tg_unit_rays(&cfg, u));
-        size_t first, count;
-        fmt_tr_unit_chunks(r, u, &first, &count);
-        for (size_t ci = first; ci < first + count; ci++) {
-          fmt_chunk c;
-          if (fmt_tr_decode(r, ci, dec, &c, &e)) { bad++; continue; }
-          for (uint32_t k = 0; k < c.ray_count; k++) {
-            unsigned px, py;
-            tg_unit_pixel(&cfg, u, c.first_ray + k, &px, &py);
-            tg_ray ray;
-            tg_camera_ray(&cfg.camera, &cfg.place, D, cfg.width, cfg.height, px, py, &ray);
-            size_t n, m = 0;
-            tg_hit h;
-            tg_trace_ray(s, &cfg.method, &ray, reads, 100000, &n, &h);
-            for (size_t q = 0; q < n; q++)
-              if (cfg.assign != FMT_ASSIGN_OCTANT || (reads[q] & 7) % K == u) mine[m++] = reads[q];
-            size_t got = c.ray_start[k + 1] - c.ray_start[k];
-            if (got != m || memcmp(mine, c.codes + c.ray_start[k], m * sizeof *mine)) bad++;
-          }
-        }
-      }
-      T_EQ_INT(bad, 0);
-      fmt_decoder_free(dec);
+      uint64_t total = 0;
+      T_EQ_U64(tgc_check_trace(s, &cfg, r, &total), 0);
       fmt_tr_free(r);
       unlink(path[0]);
       unlink(path[1]);

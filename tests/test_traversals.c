@@ -35,6 +35,7 @@
 
 #include "t.h"
 #include "tg.h"
+#include "tg_check.h"
 
 #define MAXR 200000                    /* read buffer of one cast */
 #define MAXN 64                        /* planes per axis: depth <= 6 */
@@ -393,7 +394,6 @@ static void test_render(void) {
   const tg_method methods[] = {{FMT_TRAV_THESIS, FMT_PREC_DOUBLE, 0},
                                {FMT_TRAV_RESTART, FMT_PREC_FLOAT, 0},
                                {FMT_TRAV_SHORTSTACK, FMT_PREC_FIXED, 2}};
-  static uint64_t reads[MAXR], mine[MAXR];
   for (int mi = 0; mi < 3; mi++)
     for (int ai = 0; ai < 2; ai++) {
       tg_config cfg;
@@ -425,35 +425,10 @@ static void test_render(void) {
       fmt_tw_free(w);
       fmt_trace_reader *r;
       if (!T_EQ_INT(fmt_tr_open(path, &r, &e), FMT_OK)) continue;
-      fmt_decoder *dec = fmt_decoder_create();
-      int bad = 0;
       uint64_t total = 0;
-      for (unsigned u = 0; u < cfg.units; u++) {
-        size_t first, count;
-        fmt_tr_unit_chunks(r, u, &first, &count);
-        for (size_t ci = first; ci < first + count; ci++) {
-          fmt_chunk c;
-          if (fmt_tr_decode(r, ci, dec, &c, &e)) { bad++; continue; }
-          for (uint32_t q = 0; q < c.ray_count; q++) {
-            unsigned px, py;
-            tg_unit_pixel(&cfg, u, c.first_ray + q, &px, &py);
-            tg_ray ray;
-            tg_camera_ray(&cfg.camera, &cfg.place, D, cfg.width, cfg.height, px, py, &ray);
-            size_t n, m = 0;
-            tg_hit h;
-            if (tg_trace_ray(s, &cfg.method, &ray, reads, MAXR, &n, &h) != TG_OK) { bad++; continue; }
-            for (size_t i = 0; i < n; i++)
-              if (cfg.assign != FMT_ASSIGN_OCTANT || (reads[i] & 7) % cfg.units == u) mine[m++] = reads[i];
-            total += m;
-            size_t len = c.ray_start[q + 1] - c.ray_start[q];
-            if (len != m || memcmp(mine, c.codes + c.ray_start[q], m * sizeof *mine)) bad++;
-          }
-        }
-      }
-      T_EQ_INT(bad, 0);
+      T_EQ_U64(tgc_check_trace(s, &cfg, r, &total), 0);
       T_EQ_U64(total, st.reads);
       T_CHECK(total > 0);
-      fmt_decoder_free(dec);
       fmt_tr_free(r);
       unlink(path);
     }
