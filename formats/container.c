@@ -4,8 +4,10 @@
 ** module's growable-array helper.
 */
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <xxhash.h>
 
 #include "fmt_container.h"
@@ -65,12 +67,24 @@ fmt_status fmt_header_check(const fmt_trace_header *h, const char **what) {
 #undef BAD
 }
 
+/* Size from which fmt_grow advises huge pages.  Default 4 MB: below it the
+** page faults are cheap; THP set to "never" makes the advice a no-op. */
+#define FMT_HUGE_BYTES (4u << 20)
+
 fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
   if (*cap >= need) return FMT_OK;
   size_t c = *cap ? *cap : 16;
   while (c < need) c *= 2;
   void *q = realloc(*p, c * elem);
   if (!q) return FMT_E_NOMEM;
+  /* Buffers of FMT_HUGE_BYTES or more (a decoder's codes) ask for
+  ** transparent huge pages: first touching 32 MB in 4 KB pages costs
+  ** about as much as decoding it.  Only advice; errors are ignored. */
+  if (c * elem >= FMT_HUGE_BYTES) {
+    uintptr_t a = ((uintptr_t)q + 4095) & ~(uintptr_t)4095;
+    uintptr_t e = ((uintptr_t)q + c * elem) & ~(uintptr_t)4095;
+    if (e > a) (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
+  }
   *p = q;
   *cap = c;
   return FMT_OK;

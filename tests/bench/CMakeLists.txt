@@ -27,3 +27,8 @@ if(TARGET octrace_vox)
   add_executable(bench_accuracy bench_accuracy.c)
   target_link_libraries(bench_accuracy PRIVATE octrace_tg octrace_vox octrace_fmt octrace_warnings m)
 endif()
+
+# cachesim's speed against the naive reference simulator of the tests.
+add_executable(bench_cachesim bench_cachesim.c ../refsim.c)
+target_include_directories(bench_cachesim PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/cachesim)
+target_link_libraries(bench_cachesim PRIVATE octrace_cs octrace_warnings)

@@ -1,0 +1,80 @@
+/*
+** engine.inc: the replay loop of a set-associative cache, as a template.
+**
+** Every policy file defines three static inline hooks and then includes
+** this file, which defines `static void pol_run(...)`, the function its ops
+** table points at.  The loop is compiled once per policy with the hooks
+** inlined, so the hot path has no indirect call per access:
+**
+**   pol_hit(c, set, way, nu)   line `way` of `set` was hit;
+**   pol_victim(c, set)         the way to evict from a full set;
+**   pol_fill(c, set, way, nu)  the missing line was just put in `way`.
+**
+** `nu` is the access's next use: next[k], the index in the level's whole
+** stream of the next access to the same line (UINT64_MAX if none), when the
+** policy file defines OCTRACE_POLICY_NEXT_USE (and flags CS_POL_NEXT_USE);
+** otherwise next may be NULL and nu is 0.
+**
+** The loop, per access k of lines[0..n):
+**   1. find the set, and the way holding the line: a linear scan of the
+**      set's tags when ways <= CS_LINEAR_WAYS, else the `where` map;
+**   2. on a hit, count it and call pol_hit;
+**   3. on a miss, count it; take the set's next empty way if there is one
+**      (so every policy fills empty ways first, in way order: the property
+**      CS_POL_FILLS_FIRST promises), else ask pol_victim; put the line in
+**      the way (updating `where`) and call pol_fill.
+*/
+#ifndef OCTRACE_POLICY_HOOKS
+#error "define the policy hooks and OCTRACE_POLICY_HOOKS before including engine.inc"
+#endif
+
+#include <assert.h>
+
+static void pol_run(cs_cache *c, const uint64_t *lines, const uint64_t *next,
+                    uint64_t base, size_t n) {
+  const uint64_t ways = c->ways;
+  uint64_t hits = 0, misses = 0;
+  (void)next;
+  (void)base;
+  for (size_t k = 0; k < n; k++) {
+    const uint64_t line = lines[k];
+#ifdef OCTRACE_POLICY_NEXT_USE
+    const uint64_t nu = next[k];
+#else
+    const uint64_t nu = 0;
+#endif
+    const uint64_t set = cs_cache_set(c, line);  /* 1 */
+    uint64_t *tag = c->tag + set * ways;
+    uint64_t way = ways;
+    if (ways <= CS_LINEAR_WAYS) {
+      for (uint64_t w = 0; w < ways; w++)
+        if (tag[w] == line) { way = w; break; }
+    } else {
+      const uint64_t *slot = cs_map_find(c->where, line);
+      if (slot) way = *slot - set * ways;
+    }
+    if (way < ways) {                            /* 2 */
+      hits++;
+      pol_hit(c, set, way, nu);
+      continue;
+    }
+    misses++;                                    /* 3 */
+    if (c->fill[set] < ways) {
+      way = c->fill[set]++;
+    } else {
+      way = pol_victim(c, set);
+      assert(way < ways);
+      if (c->where) cs_map_erase(c->where, tag[way]);
+    }
+    tag[way] = line;
+    if (c->where) {
+      uint64_t *slot = cs_map_upsert(c->where, line, set * ways + way, NULL);
+      assert(slot);
+      (void)slot;
+    }
+    pol_fill(c, set, way, nu);
+  }
+  c->hits += hits;
+  c->misses += misses;
+  c->clock += n;
+}

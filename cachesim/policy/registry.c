@@ -1,0 +1,48 @@
+/*
+** registry.c: the one list of replacement policies.
+**
+** Each policy is a static const cs_policy_ops in a file of its own
+** (policy/NAME.c, built on the engine template engine.inc).  Adding a
+** policy means writing that file and adding one line to CS_POLICIES below,
+** which both declares it and enters it in the table; nothing else in
+** cachesim names a policy.  Lookups are by name, case-insensitive.  The
+** first entry, LRU, is the default of a level that names no policy.
+*/
+#include <strings.h>
+
+#include "cs_internal.h"
+
+/* The policies, in the order `cachesim --policies` lists them.  One line
+** per policy: X(name) declares cs_policy_<name> (defined in policy/name.c)
+** and enters it in the table. */
+#define CS_POLICIES(X) \
+  X(lru)               \
+  X(fifo)              \
+  X(random)            \
+  X(plru)              \
+  X(bitplru)           \
+  X(nru)               \
+  X(lip)               \
+  X(bip)               \
+  X(srrip)             \
+  X(brrip)             \
+  X(drrip)             \
+  X(opt)
+
+#define CS_DECLARE(n) extern const cs_policy_ops cs_policy_##n;
+CS_POLICIES(CS_DECLARE)
+#define CS_ENTRY(n) &cs_policy_##n,
+static const cs_policy_ops *const registry[] = { CS_POLICIES(CS_ENTRY) };
+
+const cs_policy_ops *cs_policy_at(size_t i) {
+  return i < sizeof registry / sizeof registry[0] ? registry[i] : NULL;
+}
+
+const cs_policy_ops *cs_policy_find(const char *name) {
+  for (size_t i = 0; i < sizeof registry / sizeof registry[0]; i++)
+    if (strcasecmp(registry[i]->name, name) == 0) return registry[i];
+  return NULL;
+}
+
+const char *cs_policy_name(const cs_policy_ops *p) { return p ? p->name : "lru"; }
+const char *cs_policy_summary(const cs_policy_ops *p) { return p ? p->summary : ""; }

@@ -1,0 +1,266 @@
+/*
+** bench_cachesim.c: the cache simulator's speed benchmark (bench_cachesim).
+**
+**   bench_cachesim TRACE [--reps N] [--ref-accesses N] [--out FILE]
+**
+** Issue 4 section 5 asks for four figures on a real trace (bunny, depth 10,
+** 1920x1080, 2x2 tiles), each with decode included, and for the ratio to a
+** naive simulator run in the same process.  This program measures, on one
+** thread each (so the figures are per core), the best of --reps runs of:
+**
+**   1. decode only: every chunk through one fmt_decoder, the floor under
+**      every other figure;
+**   2. one config, `thesis:4096` with 8-way LRU at every depth that has
+**      more than 8 lines (cs_run_trace, 3C off), with the analytic
+**      decisions on (the default) and off (every level replayed);
+**   3. the same with the 3C split on (one stack-distance pass per
+**      simulated level);
+**   4. two batches of 64 configs in one pass each (batch64() below: all
+**      LRU, and LRU mixed with SRRIP), reported as config-accesses/s, with
+**      the analytic decisions (including the shared all-associativity pass
+**      for LRU) on, and off (every cache replayed, one run);
+**   5. the exact curve: cs_curves_trace, fully associative LRU at every
+**      capacity, every (unit, level);
+**   6. the naive reference simulator of the tests (tests/refsim.h: arrays,
+**      linear search, and a move-to-front LRU array for the 3C split) on
+**      the same config; it is slow, so it replays only the first
+**      --ref-accesses reads of each level (default 200000) and its rate is
+**      taken over those.  The ratio printed is figure 2 (analytic off, so
+**      both replay every level) over it.
+**
+** Accesses are the trace's node reads; a run of 64 configs over A reads
+** counts 64 A config-accesses.  The report is Markdown, to stdout and,
+** with --out, atomically to a file.  Exit status 0, 1 on a failure, 2 on a
+** bad command line.
+*/
+#include "cs.h"
+#include "fmt.h"
+#include "refsim.h"
+
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/utsname.h>
+#include <time.h>
+
+static double now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int fail(const char *what, const char *msg) {
+  fprintf(stderr, "bench_cachesim: %s: %s\n", what, msg);
+  return 1;
+}
+
+/* thesis:4096 with 8 ways wherever a level has more than 8 lines. */
+static int thesis8(cs_config *c) {
+  cs_diag dg;
+  if (cs_preset("thesis:4096", c, &dg)) return -1;
+  for (unsigned d = 0; d < CS_MAX_LEVELS; d++) {
+    cs_level_cfg *l = c->level[d].kind == CS_KIND_CACHE ? &c->level[d] : NULL;
+    if (l && l->lines > 8) l->ways = 8;
+  }
+  if (c->deflt.kind == CS_KIND_CACHE && c->deflt.lines > 8) c->deflt.ways = 8;
+  snprintf(c->name, sizeof c->name, "thesis:4096/8way");
+  return 0;
+}
+
+/* The 64-config batches, at every depth below the thesis's first three:
+**   lru    lines 512 * 2^k (k = 0..7) x ways 1, 2, 4, ..., 128, all LRU (the
+**          shape of a thesis-style sweep of sizes and associativities);
+**   mixed  lines 512 * 2^k x ways 1, 2, 4, 8 x LRU and SRRIP. */
+static int batch64(cs_config *v, int mixed) {
+  size_t n = 0;
+  for (int k = 0; k < 8; k++)
+    for (int j = 0; j < 8; j++) {
+      cs_config *c = &v[n++];
+      cs_diag dg;
+      if (cs_preset("thesis:4096", c, &dg)) return -1;
+      c->deflt.lines = 512ull << k;
+      c->deflt.ways = mixed ? 1u << (j >> 1) : 1u << j;
+      c->deflt.policy = cs_policy_find(mixed && (j & 1) ? "srrip" : "lru");
+      snprintf(c->name, sizeof c->name, "b%zu", n);
+    }
+  return 0;
+}
+
+static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int analytic,
+                       int three_c, int reps, uint64_t *misses) {
+  double best = 1e30;
+  for (int i = 0; i < reps; i++) {
+    cs_run_opts o;
+    cs_run_opts_default(&o);
+    o.threads = 1;
+    o.analytic = analytic;
+    o.three_c = three_c;
+    cs_run *run = NULL;
+    cs_diag dg;
+    double t0 = now();
+    if (cs_run_trace(r, c, n, &o, &run, &dg)) {
+      fprintf(stderr, "bench_cachesim: %s\n", dg.msg);
+      exit(1);
+    }
+    double t = now() - t0;
+    if (t < best) best = t;
+    uint64_t m = 0;
+    for (size_t k = 0; k < cs_run_result_count(run); k++) {
+      const cs_result *x = cs_run_result(run, k);
+      if (x->unit == CS_UNIT_ALL && x->level == CS_LEVEL_TOTAL) m += x->misses;
+    }
+    if (misses) *misses = m;
+    cs_run_free(run);
+  }
+  return best;
+}
+
+int main(int argc, char **argv) {
+  const char *trace = NULL, *out = NULL;
+  int reps = 5;
+  long ref_acc = 200000;
+  for (int i = 1; i < argc; i++) {
+    if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--ref-accesses") && i + 1 < argc) ref_acc = atol(argv[++i]);
+    else if (!strcmp(argv[i], "--out") && i + 1 < argc) out = argv[++i];
+    else if (argv[i][0] != '-' && !trace) trace = argv[i];
+    else {
+      fprintf(stderr, "usage: bench_cachesim TRACE [--reps N] [--ref-accesses N] [--out FILE]\n");
+      return 2;
+    }
+  }
+  if (!trace || reps < 1 || reps > 100 || ref_acc < 1000) {
+    fprintf(stderr, "usage: bench_cachesim TRACE [--reps 1..100] [--ref-accesses >=1000] [--out FILE]\n");
+    return 2;
+  }
+  fmt_trace_reader *r;
+  fmt_error fe;
+  char eb[200];
+  if (fmt_tr_open(trace, &r, &fe)) return fail(trace, fmt_error_format(&fe, eb, sizeof eb));
+  const fmt_trace_header *h = fmt_tr_header(r);
+  const fmt_unit_stats *tot = fmt_tr_total_stats(r);
+  double A = (double)tot->accesses;
+
+  /* 1. decode only */
+  double t_dec = 1e30;
+  fmt_decoder *dec = fmt_decoder_create();
+  for (int i = 0; i < reps; i++) {
+    double t0 = now();
+    uint64_t sum = 0;
+    for (size_t k = 0; k < fmt_tr_chunk_count(r); k++) {
+      fmt_chunk ch;
+      if (fmt_tr_decode(r, k, dec, &ch, &fe)) return fail(trace, fmt_error_format(&fe, eb, sizeof eb));
+      sum += ch.access_count;
+    }
+    double t = now() - t0;
+    if (t < t_dec) t_dec = t;
+    if (sum != tot->accesses) return fail(trace, "decoded count differs from the footer");
+  }
+
+  /* 2-3. one config */
+  cs_config one;
+  if (thesis8(&one)) return fail("thesis:4096", "preset failed");
+  uint64_t m_on, m_off, m_3c;
+  double t_on = time_run(r, &one, 1, 1, 0, reps, &m_on);
+  double t_off = time_run(r, &one, 1, 0, 0, reps, &m_off);
+  double t_3c = time_run(r, &one, 1, 1, 1, reps, &m_3c);
+  if (m_on != m_off || m_on != m_3c) return fail("one config", "analytic and replayed misses differ");
+
+  /* 4. batches of 64 */
+  cs_config *batch = calloc(64, sizeof *batch), *mixed = calloc(64, sizeof *mixed);
+  if (!batch || !mixed || batch64(batch, 0) || batch64(mixed, 1))
+    return fail("batch", "could not build the configs");
+  uint64_t b_on, b_off, x_on, x_off;
+  double t_bon = time_run(r, batch, 64, 1, 0, reps, &b_on);
+  double t_boff = time_run(r, batch, 64, 0, 0, 1, &b_off);
+  double t_xon = time_run(r, mixed, 64, 1, 0, reps, &x_on);
+  double t_xoff = time_run(r, mixed, 64, 0, 0, 1, &x_off);
+  if (b_on != b_off || x_on != x_off) return fail("batch", "analytic and replayed misses differ");
+
+  /* 5. the exact curve */
+  double t_cv = 1e30;
+  for (int i = 0; i < reps; i++) {
+    cs_curves *cv = NULL;
+    cs_diag dg;
+    double t0 = now();
+    if (cs_curves_trace(r, 1, 0, 0, 1, &cv, &dg)) return fail(trace, dg.msg);
+    double t = now() - t0;
+    if (t < t_cv) t_cv = t;
+    cs_curves_free(cv);
+  }
+
+  /* 6. the naive reference on the first ref_acc reads of each (unit, level) */
+  size_t nlev = h->depth;
+  uint64_t **lv = calloc(nlev, sizeof *lv);
+  size_t *ln = calloc(nlev, sizeof *ln);
+  if (!lv || !ln) return fail("reference", "out of memory");
+  for (size_t d = 0; d < nlev; d++) lv[d] = malloc((size_t)ref_acc * sizeof **lv);
+  size_t first, count;
+  fmt_tr_unit_chunks(r, 0, &first, &count);
+  for (size_t k = first; k < first + count; k++) {
+    fmt_chunk ch;
+    if (fmt_tr_decode(r, k, dec, &ch, &fe)) return fail(trace, fmt_error_format(&fe, eb, sizeof eb));
+    for (uint32_t j = 0; j < ch.access_count; j++) {
+      unsigned d = fmt_morton_depth(ch.codes[j]);
+      if (ln[d] < (size_t)ref_acc) lv[d][ln[d]++] = ch.codes[j];
+    }
+  }
+  double t_ref = 0;
+  uint64_t ref_n = 0;
+  for (size_t d = 0; d < nlev; d++) {
+    const cs_level_cfg *l = cs_config_level(&one, (unsigned)d);
+    ref_counts rc;
+    double t0 = now();
+    if (ref_level(l, lv[d], ln[d], &rc)) return fail("reference", "ref_level failed");
+    t_ref += now() - t0;
+    ref_n += ln[d];
+  }
+  double ref_rate = (double)ref_n / t_ref;
+
+  /* 7. report */
+  struct utsname un;
+  uname(&un);
+  char rep[8192];
+  int n = snprintf(rep, sizeof rep,
+    "# cachesim speed (issue 4 section 5)\n\n"
+    "Made with `build/bin/bench_cachesim %s --reps %d --ref-accesses %ld` on %s %s.\n"
+    "Trace: scene %s, depth %u, %ux%u, tile %u, %u unit(s), %" PRIu64 " node reads "
+    "(%.1f MB file).  One thread for every figure; best of %d runs; decode included.\n\n"
+    "| figure | time (s) | rate | target |\n|---|---|---|---|\n"
+    "| decode only | %.4f | %.0f M accesses/s | - |\n"
+    "| one config, thesis:4096 8-way LRU, analytic on (default) | %.4f | %.0f M accesses/s | >= 200 |\n"
+    "| one config, analytic off (every level replayed) | %.4f | %.0f M accesses/s | - |\n"
+    "| one config, analytic on, 3C split on | %.4f | %.0f M accesses/s | - |\n"
+    "| batch of 64 LRU configs (8 sizes x 1-128 ways), analytic on | %.4f | %.2f G config-accesses/s | >= 5 |\n"
+    "| the same 64, analytic off (each cache replayed; 1 run) | %.4f | %.2f G config-accesses/s | - |\n"
+    "| batch of 64 mixed configs (8 sizes x 1-8 ways x LRU, SRRIP), analytic on | %.4f | %.2f G config-accesses/s | - |\n"
+    "| the same 64, analytic off (1 run) | %.4f | %.2f G config-accesses/s | - |\n"
+    "| exact fully associative LRU curve, every level | %.4f | %.1f M accesses/s | >= 30 |\n"
+    "| naive reference (tests/refsim.h), first %ld reads per level | %.4f | %.2f M accesses/s | - |\n\n"
+    "Replayed one config over the naive reference: %.0fx.  Misses of the one config: %" PRIu64
+    " (the same analytic, replayed and with 3C); of the batches: %" PRIu64 " and %" PRIu64
+    ".\n",
+    trace, reps, ref_acc, un.sysname, un.machine, h->scene, h->depth, h->width, h->height,
+    h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
+    t_dec, A / t_dec / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
+    t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
+    t_xoff, 64 * A / t_xoff / 1e9, t_cv, A / t_cv / 1e6,
+    ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on);
+  fwrite(rep, 1, (size_t)n, stdout);
+  if (out) {
+    fmt_afile *af;
+    if (fmt_afile_open(out, &af, &fe)) return fail(out, fmt_error_format(&fe, eb, sizeof eb));
+    fwrite(rep, 1, (size_t)n, fmt_afile_stream(af));
+    if (fmt_afile_commit(af, &fe)) return fail(out, fmt_error_format(&fe, eb, sizeof eb));
+    fmt_afile_free(af);
+  }
+  for (size_t d = 0; d < nlev; d++) free(lv[d]);
+  free(lv);
+  free(ln);
+  free(batch);
+  free(mixed);
+  fmt_decoder_free(dec);
+  fmt_tr_free(r);
+  return 0;
+}

@@ -1,0 +1,2 @@
+name: "my cache"
+preset: naive

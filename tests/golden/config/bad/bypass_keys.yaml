@@ -1,0 +1,5 @@
+name: a
+levels:
+  4:
+    kind: bypass
+    ways: 4

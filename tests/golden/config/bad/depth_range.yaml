@@ -1,0 +1,3 @@
+name: a
+levels:
+  18-21: bypass

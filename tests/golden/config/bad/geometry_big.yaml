@@ -1,0 +1,2 @@
+name: a
+unified: {lines: 4194305k, ways: full}

@@ -1,0 +1,5 @@
+name: a
+levels:
+  4:
+    lines: 96
+    ways: 8

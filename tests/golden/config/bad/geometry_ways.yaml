@@ -1,0 +1,2 @@
+name: a
+default: {lines: 8, ways: 16}

@@ -1,0 +1,3 @@
+name: a
+default: bypass
+l2: {lines: 0}

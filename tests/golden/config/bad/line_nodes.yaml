@@ -1,0 +1,2 @@
+name: a
+default: {lines: 64, line_nodes: 2}

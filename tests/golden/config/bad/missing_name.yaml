@@ -1,0 +1,2 @@
+configs:
+  - preset: naive

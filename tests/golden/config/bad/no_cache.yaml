@@ -1,0 +1,2 @@
+name: lonely
+l2: {lines: 8}

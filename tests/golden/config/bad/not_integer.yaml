@@ -1,0 +1,2 @@
+name: a
+default: {lines: 4096.0}

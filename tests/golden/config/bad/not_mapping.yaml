@@ -1,0 +1,2 @@
+# a list is not a config
+- name: a

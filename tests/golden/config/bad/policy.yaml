@@ -1,0 +1,4 @@
+name: a
+default:
+  lines: 4096
+  policy: lfu

@@ -1,0 +1,4 @@
+configs:
+  - name: a
+    default: bypass
+   levels: {}

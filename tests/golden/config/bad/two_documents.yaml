@@ -1,0 +1,5 @@
+name: a
+default: bypass
+---
+name: b
+default: bypass

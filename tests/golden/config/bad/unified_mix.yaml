@@ -1,0 +1,3 @@
+name: a
+preset: naive
+unified: {lines: 8192, ways: 16}

@@ -1,0 +1,3 @@
+name: a
+default: bypass
+level: {4: bypass}

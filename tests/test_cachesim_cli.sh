@@ -1,0 +1,123 @@
+#!/usr/bin/env bash
+# test_cachesim_cli.sh BINDIR: cachesim end to end on a real scene's trace,
+# and its handling of bad input.
+#   - the bunny voxelized at depth 6, traced at 160x120 on 2 units;
+#   - presets naive and thesis:4096 to CSV: the header has exactly the
+#     documented columns, every row has as many fields, and the naive
+#     config's all-units total reads the OsM once per read: osm_reads ==
+#     naive_reads == the accesses traceinfo reports;
+#   - the same to JSON parses (Debian's python3) and agrees with the CSV;
+#   - --explain writes one line per (config, depth) to stderr, none to the
+#     output;
+#   - -o replaces its file only on success: a failing run leaves an old
+#     file as it was, and no temporary file is left in the directory;
+#   - every bad command line exits 2, every bad file exits 1, each with one
+#     line on stderr, and none leaves an output file.
+set -u
+bin=$1
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+pass=0 fail=0
+ok() { pass=$((pass + 1)); }
+ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
+check() { if eval "$2"; then ok; else ko "$1"; fi; }
+py=/usr/bin/python3
+
+"$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
+"$bin/tracegen" "$tmp/b.vdb" --res 160x120 --units 2 --threads 2 --quiet -o "$tmp/t.trace" >/dev/null 2>"$tmp/err" \
+  || { echo "tracegen failed: $(cat "$tmp/err")"; exit 1; }
+accesses=$("$bin/traceinfo" "$tmp/t.trace" | sed -n 's/^accesses: //p')
+check "traceinfo gives the accesses" '[ -n "$accesses" ] && [ "$accesses" -gt 0 ]'
+
+# CSV of both presets.
+"$bin/cachesim" "$tmp/t.trace" --preset naive --preset thesis:4096 --format csv -o "$tmp/out.csv" \
+  >"$tmp/stdout" 2>"$tmp/err"
+check "csv run exits 0" '[ $? -eq 0 ]'
+check "csv run is quiet" '[ ! -s "$tmp/err" ] && [ ! -s "$tmp/stdout" ]'
+header='trace,config,unit,level,accesses,hits,misses,compulsory,capacity,conflict,hit_rate,osm_reads,naive_reads,cache_bytes,osm_bytes,how,hit_rate_err'
+check "csv header" '[ "$(head -n 1 "$tmp/out.csv")" = "$header" ]'
+ncol=$(echo "$header" | tr , '\n' | wc -l)
+check "every csv row has $ncol fields" '[ -z "$(awk -F, -v n=$ncol "NF != n" "$tmp/out.csv")" ]'
+# Rows: 2 configs x (2 units + all) x (6 depths + total).
+check "csv row count" '[ "$(tail -n +2 "$tmp/out.csv" | wc -l)" -eq 42 ]'
+naive_total=$(awk -F, '$2 == "naive" && $3 == "all" && $4 == "total"' "$tmp/out.csv")
+check "naive total row" '[ -n "$naive_total" ]'
+check "naive osm_reads == accesses" '[ "$(echo "$naive_total" | cut -d, -f12)" = "$accesses" ]'
+check "naive naive_reads == accesses" '[ "$(echo "$naive_total" | cut -d, -f13)" = "$accesses" ]'
+check "naive accesses == accesses" '[ "$(echo "$naive_total" | cut -d, -f5)" = "$accesses" ]'
+check "naive hits 0" '[ "$(echo "$naive_total" | cut -d, -f6)" = 0 ]'
+thesis_total=$(awk -F, '$2 == "thesis:4096" && $3 == "all" && $4 == "total"' "$tmp/out.csv")
+check "thesis total reads fewer" '[ -n "$thesis_total" ] && [ "$(echo "$thesis_total" | cut -d, -f12)" -lt "$accesses" ]'
+check "thesis 3C sums to misses" '[ -z "$(awk -F, "NR > 1 && \$8 != \"\" && \$8 + \$9 + \$10 != \$7" "$tmp/out.csv")" ]'
+
+# JSON of the same: parses, and the thesis's outputs match the CSV.
+"$bin/cachesim" "$tmp/t.trace" --preset naive --preset thesis:4096 --format json -o "$tmp/out.json" 2>"$tmp/err"
+check "json run exits 0" '[ $? -eq 0 ]'
+check "json parses and agrees" '$py -c "
+import csv, json, sys
+d = json.load(open(sys.argv[1]))
+rows = list(csv.DictReader(open(sys.argv[2])))
+tot = {r[\"config\"]: r for r in rows if r[\"unit\"] == \"all\" and r[\"level\"] == \"total\"}
+cf = {c[\"name\"]: c for c in d[0][\"configs\"]}
+assert set(cf) == {\"naive\", \"thesis:4096\"}, cf
+for name, c in cf.items():
+    assert c[\"external.mem.read.count\"] == int(tot[name][\"osm_reads\"]), name
+    assert c[\"mem.total.reads\"] == int(tot[name][\"naive_reads\"]) == $accesses, name
+assert len(d[0][\"rows\"]) == len(rows)
+" "$tmp/out.json" "$tmp/out.csv"'
+
+# --explain: one line per (config, depth) on stderr, nothing of it in the output.
+"$bin/cachesim" "$tmp/t.trace" --preset naive --preset thesis:4096 --format csv --explain \
+  >"$tmp/stdout" 2>"$tmp/err"
+check "explain run exits 0" '[ $? -eq 0 ]'
+check "explain lines on stderr" '[ "$(grep -c "^explain: " "$tmp/err")" -eq 12 ]'
+check "only explain lines on stderr" '[ "$(wc -l <"$tmp/err")" -eq 12 ]'
+check "no explain in the output" '! grep -q explain "$tmp/stdout"'
+check "explain names the decision" 'grep -q "bypass" "$tmp/err" && grep -q "fits" "$tmp/err"'
+
+# -o is atomic: a failing run keeps the old file, and leaves no temp file.
+echo "old" >"$tmp/keep.csv"
+head -c 2000 "$tmp/t.trace" >"$tmp/cut.trace"
+"$bin/cachesim" "$tmp/cut.trace" --preset naive -o "$tmp/keep.csv" >/dev/null 2>"$tmp/err"
+check "failing run exits 1" '[ $? -eq 1 ]'
+check "failing run keeps the old output" '[ "$(cat "$tmp/keep.csv")" = old ]'
+"$bin/cachesim" "$tmp/t.trace" --preset naive --format csv -o "$tmp/keep.csv" >/dev/null 2>"$tmp/err"
+check "a good run replaces it" '[ "$(head -n 1 "$tmp/keep.csv")" = "$header" ]'
+
+# Bad inputs: exit code, one line on stderr, no output file.
+printf 'configs:\n  - name: x\n    default: {lines: 64, colour: red}\n' >"$tmp/badkey.yaml"
+bad() {
+  local want=$1; shift
+  rm -f "$tmp/o.csv"
+  "$bin/cachesim" "$@" -o "$tmp/o.csv" >/dev/null 2>"$tmp/err"; local rc=$?
+  check "exit $want for: $*" "[ $rc -eq $want ]"
+  check "one line for: $*" '[ "$(wc -l <"$tmp/err")" -eq 1 ]'
+  check "no output for: $*" '[ ! -e "$tmp/o.csv" ]'
+}
+bad 2 "$tmp/t.trace" --preset naive --bogus
+bad 2 "$tmp/t.trace" --preset fancy
+bad 2 "$tmp/t.trace" --preset thesis:0
+bad 2 "$tmp/t.trace" --level 4-9:lines=0
+bad 2 "$tmp/t.trace" --level 4-9:colour=red
+bad 2 "$tmp/t.trace" --level deep:lines=8
+bad 2 "$tmp/t.trace"
+bad 1 "$tmp/missing.trace" --preset naive
+bad 1 "$tmp/cut.trace" --preset naive
+bad 1 "$tmp/t.trace" --config "$tmp/badkey.yaml"
+bad 1 "$tmp/t.trace" --config "$tmp/missing.yaml"
+# A corrupt payload byte: the file opens, the decode fails.
+# The byte is chosen so that traceinfo --no-verify (header, footer, index)
+# still accepts the file and a full verify does not.
+size=$(stat -c %s "$tmp/t.trace")
+flipped=0
+for frac in 3 2 4 5 6; do
+  cp "$tmp/t.trace" "$tmp/flip.trace"
+  printf '\x5a' | dd of="$tmp/flip.trace" bs=1 seek=$((size / frac)) conv=notrunc status=none
+  if "$bin/traceinfo" --no-verify "$tmp/flip.trace" >/dev/null 2>&1 &&
+     ! "$bin/traceinfo" "$tmp/flip.trace" >/dev/null 2>&1; then flipped=1; break; fi
+done
+check "a payload byte flipped, footer intact" '[ $flipped -eq 1 ]'
+bad 1 "$tmp/flip.trace" --preset thesis:64
+bad 1 "$tmp/flip.trace" --level default:lines=8,policy=opt
+check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e cut.trace -e flip.trace -e badkey.yaml)" ]'
+echo "$pass passed, $fail failed"
+[ $fail -eq 0 ]
