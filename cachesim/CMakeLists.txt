@@ -17,6 +17,7 @@ add_library(octrace_cs STATIC
   config.c
   cache.c
   run.c
+  output.c
   policy/registry.c
   ${octrace_cs_policies})
 target_include_directories(octrace_cs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

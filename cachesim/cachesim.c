@@ -18,7 +18,7 @@
 **
 ** Output (to stdout, or atomically to -o FILE):
 **   csv    long form, one row per (trace, config, unit, level), the
-**          columns of CSV_COLUMNS below; the 3C columns are empty when
+**          columns `trace` and cs_csv_columns() (cs.h); the 3C columns are empty when
 **          unknown (--no-3c); `how` says how the row was obtained
 **          (cs_how_name) and hit_rate_err is the estimated 1-sigma error
 **          of hit_rate for sampled rows (0 for exact ones);
@@ -48,8 +48,6 @@
 #include "cs.h"
 #include "fmt.h"
 
-#define CSV_COLUMNS "trace,config,unit,level,accesses,hits,misses,compulsory,capacity," \
-                    "conflict,hit_rate,osm_reads,naive_reads,cache_bytes,osm_bytes,how,hit_rate_err"
 
 static const char *argv0 = "cachesim";
 
@@ -100,24 +98,7 @@ static int parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out) {
   return 1;
 }
 
-static const char *level_name(int level, char *buf, size_t n) {
-  if (level == CS_LEVEL_TOTAL) return "total";
-  if (level == CS_LEVEL_L2) return "l2";
-  if (level == CS_LEVEL_UNIFIED) return "unified";
-  snprintf(buf, n, "%d", level);
-  return buf;
-}
-
-/* A CSV field: quoted when it holds a comma, a quote or a newline. */
-static void csv_field(FILE *f, const char *s) {
-  if (!strpbrk(s, ",\"\n")) { fputs(s, f); return; }
-  fputc('"', f);
-  for (; *s; s++) {
-    if (*s == '"') fputc('"', f);
-    fputc(*s, f);
-  }
-  fputc('"', f);
-}
+static double rate(uint64_t hits, uint64_t acc) { return acc ? (double)hits / (double)acc : 0.0; }
 
 static void json_string(FILE *f, const char *s) {
   fputc('"', f);
@@ -130,36 +111,40 @@ static void json_string(FILE *f, const char *s) {
   fputc('"', f);
 }
 
-static double rate(uint64_t hits, uint64_t acc) { return acc ? (double)hits / (double)acc : 0.0; }
 
 static void write_csv_rows(FILE *f, const char *trace, const cs_config *cfg, const cs_run *run) {
-  char lb[16];
   for (size_t i = 0; i < cs_run_result_count(run); i++) {
     const cs_result *r = cs_run_result(run, i);
-    csv_field(f, trace);
+    cs_csv_field(f, trace);
     fputc(',', f);
-    csv_field(f, cfg[r->config].name);
-    if (r->unit == CS_UNIT_ALL) fputs(",all", f);
-    else fprintf(f, ",%d", r->unit);
-    fprintf(f, ",%s,%" PRIu64 ",%" PRIu64 ",%" PRIu64, level_name(r->level, lb, sizeof lb),
-            r->accesses, r->hits, r->misses);
-    if (r->three_c)
-      fprintf(f, ",%" PRIu64 ",%" PRId64 ",%" PRId64, r->compulsory, r->capacity, r->conflict);
-    else
-      fputs(",,,", f);
-    fprintf(f, ",%.6f,%" PRIu64 ",%" PRIu64 ",%.1f,%.1f,%s,%.6f\n", rate(r->hits, r->accesses),
-            r->osm_reads, r->naive_reads, r->cache_bytes, r->osm_bytes, cs_how_name(r->how),
-            r->error);
+    cs_csv_row(f, r, cfg[r->config].name);
   }
 }
 
-/* The total row of config ci summed over units. */
-static const cs_result *total_row(const cs_run *run, size_t ci) {
+/* The row of config ci summed over units at `level`, or NULL. */
+static const cs_result *all_row(const cs_run *run, size_t ci, int level) {
   for (size_t i = 0; i < cs_run_result_count(run); i++) {
     const cs_result *r = cs_run_result(run, i);
-    if (r->config == ci && r->unit == CS_UNIT_ALL && r->level == CS_LEVEL_TOTAL) return r;
+    if (r->config == ci && r->unit == CS_UNIT_ALL && r->level == level) return r;
   }
   return NULL;
+}
+
+/* The thesis's four outputs of config ci.  cache.l1.hit.rate is the
+** private caches' alone: the total row's hits less the shared L2's. */
+typedef struct thesis_out {
+  uint64_t osm_reads, total_reads;
+  double l1_hit_rate, cache_bytes;
+} thesis_out;
+
+static thesis_out thesis_of(const cs_run *run, size_t ci) {
+  const cs_result *t = all_row(run, ci, CS_LEVEL_TOTAL), *l2 = all_row(run, ci, CS_LEVEL_L2);
+  thesis_out o;
+  o.osm_reads = t->osm_reads;
+  o.total_reads = t->naive_reads;
+  o.l1_hit_rate = rate(t->hits - (l2 ? l2->hits : 0), t->accesses);
+  o.cache_bytes = t->cache_bytes;
+  return o;
 }
 
 static void write_json(FILE *f, const char *trace, const cs_config *cfg, size_t n,
@@ -169,12 +154,12 @@ static void write_json(FILE *f, const char *trace, const cs_config *cfg, size_t 
   json_string(f, trace);
   fputs(", \"configs\": [", f);
   for (size_t ci = 0; ci < n; ci++) {
-    const cs_result *t = total_row(run, ci);
+    thesis_out t = thesis_of(run, ci);
     fprintf(f, "%s\n  {\"name\": ", ci ? "," : "");
     json_string(f, cfg[ci].name);
     fprintf(f, ", \"external.mem.read.count\": %" PRIu64 ", \"mem.total.reads\": %" PRIu64
             ", \"cache.l1.hit.rate\": %.6f, \"total.cache.size\": %.1f}",
-            t->osm_reads, t->naive_reads, rate(t->hits, t->accesses), t->cache_bytes);
+            t.osm_reads, t.total_reads, t.l1_hit_rate, t.cache_bytes);
   }
   fputs("],\n \"rows\": [", f);
   for (size_t i = 0; i < cs_run_result_count(run); i++) {
@@ -184,7 +169,7 @@ static void write_json(FILE *f, const char *trace, const cs_config *cfg, size_t 
     if (r->unit == CS_UNIT_ALL) fputs(", \"unit\": \"all\"", f);
     else fprintf(f, ", \"unit\": %d", r->unit);
     fprintf(f, ", \"level\": \"%s\", \"accesses\": %" PRIu64 ", \"hits\": %" PRIu64
-            ", \"misses\": %" PRIu64, level_name(r->level, lb, sizeof lb), r->accesses,
+            ", \"misses\": %" PRIu64, cs_level_name(r->level, lb, sizeof lb), r->accesses,
             r->hits, r->misses);
     if (r->three_c)
       fprintf(f, ", \"compulsory\": %" PRIu64 ", \"capacity\": %" PRId64 ", \"conflict\": %"
@@ -206,8 +191,9 @@ static void write_table(FILE *f, const char *trace, const cs_config *cfg, size_t
   fprintf(f, "%s\n%-7s %12s", trace, "level", "reads");
   for (size_t ci = 0; ci < n; ci++) fprintf(f, "  %14.14s %7s", cfg[ci].name, "hit%");
   fputc('\n', f);
-  for (int lv = 0; lv <= (int)depth; lv++) {
-    int level = lv == (int)depth ? CS_LEVEL_TOTAL : lv;
+  for (int lv = 0; lv < (int)depth + 3; lv++) {
+    int level = lv < (int)depth ? lv : lv == (int)depth ? CS_LEVEL_UNIFIED
+              : lv == (int)depth + 1 ? CS_LEVEL_L2 : CS_LEVEL_TOTAL;
     const cs_result *first = NULL;
     for (size_t i = 0; i < cs_run_result_count(run) && !first; i++) {
       const cs_result *r = cs_run_result(run, i);
@@ -215,7 +201,7 @@ static void write_table(FILE *f, const char *trace, const cs_config *cfg, size_t
     }
     if (!first) continue;
     char lb[16];
-    fprintf(f, "%-7s %12" PRIu64, level_name(level, lb, sizeof lb), first->accesses);
+    fprintf(f, "%-7s %12" PRIu64, cs_level_name(level, lb, sizeof lb), first->accesses);
     for (size_t ci = 0; ci < n; ci++) {
       const cs_result *row = NULL;
       for (size_t i = 0; i < cs_run_result_count(run) && !row; i++) {
@@ -231,12 +217,13 @@ static void write_table(FILE *f, const char *trace, const cs_config *cfg, size_t
     }
     fputc('\n', f);
   }
-  fputs("(columns per config: OsM reads, hit rate; summed over units)\n", f);
+  fputs("(per config: reads that miss that cache, its hit rate; summed over units;\n"
+        " the total counts a read served by either level as a hit)\n", f);
   for (size_t ci = 0; ci < n; ci++) {
-    const cs_result *t = total_row(run, ci);
+    thesis_out t = thesis_of(run, ci);
     fprintf(f, "%s: external.mem.read.count=%" PRIu64 " mem.total.reads=%" PRIu64
-            " cache.l1.hit.rate=%.4f total.cache.size=%.1f B\n", cfg[ci].name, t->osm_reads,
-            t->naive_reads, rate(t->hits, t->accesses), t->cache_bytes);
+            " cache.l1.hit.rate=%.4f total.cache.size=%.1f B\n", cfg[ci].name, t.osm_reads,
+            t.total_reads, t.l1_hit_rate, t.cache_bytes);
   }
 }
 
@@ -252,7 +239,7 @@ static void write_curves(FILE *f, const char *trace, const cs_curves *cv) {
       uint64_t m = cs_fa_misses(fa, c);
       if (m == prev) continue;
       prev = m;
-      csv_field(f, trace);
+      cs_csv_field(f, trace);
       fprintf(f, ",%d,%d,%u,fa,1,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%.6f\n",
               fa->unit, fa->level, fa->line_nodes, c, c, fa->accesses, m,
               fa->accesses ? (double)m / (double)fa->accesses : 0.0);
@@ -262,7 +249,7 @@ static void write_curves(FILE *f, const char *trace, const cs_curves *cv) {
     for (unsigned s = 0; s <= aa->max_log2_sets; s++)
       for (unsigned w = 1; w <= aa->max_ways; w++) {
         uint64_t m = aa->misses[s * aa->max_ways + (w - 1)];
-        csv_field(f, trace);
+        cs_csv_field(f, trace);
         fprintf(f, ",%d,%d,%u,aa,%" PRIu64 ",%u,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%.6f\n",
                 aa->unit, aa->level, aa->line_nodes, (uint64_t)1 << s, w, ((uint64_t)1 << s) * w,
                 aa->accesses, m, aa->accesses ? (double)m / (double)aa->accesses : 0.0);
@@ -411,7 +398,7 @@ int main(int argc, char **argv) {
   }
   if (curve) fputs("trace,unit,level,line_nodes,kind,sets,ways,capacity,accesses,misses,"
                    "miss_rate\n", f);
-  else if (!strcmp(format, "csv")) fputs(CSV_COLUMNS "\n", f);
+  else if (!strcmp(format, "csv")) fprintf(f, "trace,%s\n", cs_csv_columns());
   else if (!strcmp(format, "json")) fputs("[", f);
 
   /* 3. Each trace: open, run (or curve), write. */

@@ -24,7 +24,8 @@
 **   4. The level builder: one key=value at a time, then a final check.
 **   5. Presets.
 **   6. The compact `--level` form.
-**   7. Config files, through libyaml's document loader.
+**   7. Config files: a check of nesting and anchors on libyaml's event
+**      stream, then libyaml's document loader, then the walk of its tree.
 **
 ** Strictness.  Every reader rejects what it does not understand: an unknown
 ** key, a key given twice, a depth given twice, a value that is not of the
@@ -64,8 +65,9 @@
 #define CS_CONFIG_MAX_ANCHORS 1024
 
 /* Largest config file cs_config_load reads.  Default 64 MiB: a sweep of a
-** hundred thousand configs written one per line is about 10 MiB; beyond the
-** limit the call fails with CS_E_LIMIT instead of trying to load it. */
+** hundred thousand configs written one per line is about 10 MiB (loading
+** takes about 2.5 KB of memory per config, libyaml's tree included); beyond
+** the limit the call fails with CS_E_LIMIT instead of trying to load it. */
 #define CS_CONFIG_MAX_BYTES ((size_t)64 << 20)
 
 /* ------------------------------------------------------------------------ */
@@ -251,8 +253,9 @@ static const char *clean(char *dst, const char *s, size_t max) {
 typedef struct qbuf { char text[QUOTE_MAX + 4]; } qbuf;
 #define Q(b, str) clean((b).text, (str), QUOTE_MAX)
 
-/* Where messages go: the file name for "FILE:LINE: " prefixes (NULL for
-** the compact form, which has no lines), and the caller's diag. */
+/* Where messages go: the file name for "FILE:LINE: " prefixes (none for
+** the compact form and presets, which have no lines), and the caller's
+** diag. */
 typedef struct pctx {
   char file[200];                /* cleaned name of the file, when has_file */
   int has_file;                  /* 1: prefix messages with "file:line: " */
@@ -645,12 +648,12 @@ cs_status cs_level_apply(cs_config *c, const char *spec, cs_diag *diag) {
   /* 3. */
   if (target == T_UNIFIED && has_depths(c)) {
     st = perr(&p, 0, CS_E_KEY, "unified: config '%s' has per-depth levels, which a unified "
-              "cache excludes", c->name);
+              "cache excludes", Q(q, c->name));
     goto done;
   }
   if ((target == T_RANGE || target == T_DEFAULT) && c->unified) {
     st = perr(&p, 0, CS_E_KEY, "%s: config '%s' is unified, which excludes per-depth levels",
-              what, c->name);
+              what, Q(q, c->name));
     goto done;
   }
 

@@ -30,6 +30,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "fmt.h"
 
@@ -257,6 +258,15 @@ size_t cs_run_result_count(const cs_run *run);
 const cs_result *cs_run_result(const cs_run *run, size_t i);
 size_t cs_run_explain_count(const cs_run *run);
 const cs_explain *cs_run_explain(const cs_run *run, size_t i);
+
+/* The long-form CSV (output.c): the header of the result columns
+** (config,unit,level,accesses,...,how,hit_rate_err), one row of them for r
+** (config is the config's name; ends with a newline), one field quoted as
+** CSV needs, and the name of a level ("3", "total", "l2", "unified"). */
+const char *cs_csv_columns(void);
+void cs_csv_row(FILE *f, const cs_result *r, const char *config);
+void cs_csv_field(FILE *f, const char *s);
+const char *cs_level_name(int level, char *buf, size_t n);
 
 /* ------------------------------------------------------------------------ */
 /* 5. Curves                                                                */

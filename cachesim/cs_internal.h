@@ -66,8 +66,8 @@ void cs_map_prefetch(const cs_map *m, uint64_t key);
 typedef struct cs_sd cs_sd;
 /* A stack-distance engine; footprint_hint is the expected number of
 ** distinct lines (memory is 26 to 52 bytes per distinct line, whatever the
-** number of accesses: the line -> last access map, plus under one byte of
-** counting tree).  NULL out of memory. */
+** number of accesses: the line -> last access map, plus 0.75 to 1.5 bytes
+** of counting tree).  NULL out of memory. */
 cs_sd *cs_sd_create(uint64_t footprint_hint);
 void cs_sd_free(cs_sd *s);
 /* Access line (any value but CS_NO_LINE); returns the number of distinct
@@ -148,6 +148,9 @@ struct cs_policy_ops {
   ** Adds to c->hits and c->misses. */
   void (*run)(cs_cache *c, const uint64_t *lines, const uint64_t *next,
               uint64_t base, size_t n);
+  /* One access of `line`, counted like run's; returns 1 on a hit.  Not for
+  ** CS_POL_NEXT_USE policies (it has no next use to give). */
+  int (*access)(cs_cache *c, uint64_t line);
 };
 
 /* Create a cache of the level's geometry and policy (ops from l, or LRU). */

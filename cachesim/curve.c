@@ -12,7 +12,7 @@
 ** (bit selection): the lines of one set of 2^(s+1) sets are a subset of
 ** the lines of a set of 2^s sets, in the same recency order.
 **
-** This file has three engines and the public entry point:
+** This file has two engines, the curve builder and the public API:
 **
 **   1. cs_sd, the stack-distance engine.  Every access takes the next
 **      "time slot"; a hash map (cs_map) keeps each line's last slot.  When
@@ -29,7 +29,9 @@
 **      Memory is bounded by the footprint, not the stream length: when the
 **      slots run out the live slots (one per distinct line) are renumbered
 **      0..F-1 in time order and the bitmap and tree restart empty, with
-**      CS_SD_SLACK slots per distinct line.
+**      CS_SD_SLACK slots per distinct line.  On big footprints the map
+**      lookup (a cache miss per first reference) dominates; the batch
+**      form cs_sd_access_n prefetches the map slots of the lines ahead.
 **
 **   2. cs_aa, the all-associativity engine.  For every set count 2^s it
 **      keeps each set's LRU stack truncated to max_ways lines, most
@@ -40,7 +42,8 @@
 **
 **   3. Curve building: per (unit, level) one cs_sd, a distance histogram
 **      and optionally one cs_aa, fed from one decode pass of the unit's
-**      chunks.  Units are independent streams and run on worker threads.
+**      chunks in blocks of lines buffered per level.  Units are
+**      independent streams and run on worker threads.
 **
 **   4. The public API of cs.h part 5.
 */
@@ -60,8 +63,8 @@
 ** power of two >= CS_SD_SLACK * footprint).  Default 4: a compaction costs
 ** about one pass over the map and comes at most once every 3 * footprint
 ** accesses, while the bitmap and tree cost (1/8 + 1/16) byte per slot,
-** under one byte per distinct line.  Larger values make compactions rarer
-** and the tree a little deeper. */
+** 0.75 to 1.5 bytes per distinct line.  Larger values make compactions
+** rarer and the tree a little deeper. */
 #define CS_SD_SLACK 4
 
 /* Fewest time slots, a multiple of 64.  Default 1024. */
@@ -301,9 +304,14 @@ uint64_t cs_sd_access(cs_sd *s, uint64_t line) { return sd_access(s, line); }
 ** when used.  0 turns prefetching off. */
 #define CS_SD_PREFETCH 16
 
+/* Footprint (lines) below which cs_sd_access_n does not prefetch: the map
+** of a smaller one (1 to 2 MiB) mostly stays in the caches, where a
+** prefetch only costs its hash.  Default 32768. */
+#define CS_SD_PREFETCH_MIN 32768
+
 void cs_sd_access_n(cs_sd *s, const uint64_t *lines, size_t n, uint64_t *dist) {
   size_t i = 0;
-  if (CS_SD_PREFETCH && n > CS_SD_PREFETCH) {
+  if (CS_SD_PREFETCH && n > CS_SD_PREFETCH && cs_map_size(s->last) >= CS_SD_PREFETCH_MIN) {
     for (size_t k = 0; k < CS_SD_PREFETCH; k++) cs_map_prefetch(s->last, lines[k]);
     for (; i + CS_SD_PREFETCH < n; i++) {
       cs_map_prefetch(s->last, lines[i + CS_SD_PREFETCH]);

@@ -98,7 +98,7 @@ static cs_map_slot *map_alloc(uint64_t slots) {
   if (slots > SIZE_MAX / sizeof(cs_map_slot)) return NULL;
   size_t bytes = (size_t)slots * sizeof(cs_map_slot);
   cs_map_slot *s;
-  if (CS_MAP_HUGE_BYTES && bytes >= CS_MAP_HUGE_BYTES) {
+  if (CS_MAP_HUGE_BYTES != 0 && bytes >= CS_MAP_HUGE_BYTES) {
     bytes = (bytes + CS_MAP_HUGE_BYTES - 1) / CS_MAP_HUGE_BYTES * CS_MAP_HUGE_BYTES;
     s = aligned_alloc(CS_MAP_HUGE_BYTES, bytes);
 #ifdef MADV_HUGEPAGE

@@ -43,6 +43,9 @@
 **      distances (if needed), then each consumer's cache over its stream;
 **   4. at the unit's end, check the per-depth counts against the footer,
 **      and turn the counters into the unit's rows (3C from the histogram).
+** When no level needs a stream (every level of every config decided from
+** the footer, as for `naive`), steps 1-3 are skipped: the trace's chunks
+** are not even read.
 ** Finally the rows of every unit are summed into the CS_UNIT_ALL rows.
 **
 ** Memory is the caches, one chunk's streams (8 bytes per read), the stack
@@ -92,7 +95,8 @@ typedef struct stream {
   int need_sd;                   /* compute stack distances (3C, curves) */
   int need_distinct;             /* count distinct lines (no sd, 8-node lines) */
   int need_next;                 /* build next-use tables (OPT) */
-  uint64_t *buf;                 /* this chunk's collapsed lines */
+  uint64_t *buf;                 /* this block's collapsed lines */
+  uint64_t *dist;                /* their stack distances, when need_sd */
   size_t n, cap;                 /* used and allocated entries of buf */
   uint64_t kept;                 /* reads this unit, after collapsing */
   uint64_t base;                 /* collapsed index of buf[0] */
@@ -492,6 +496,11 @@ static cs_status stream_reserve(stream *s, size_t n) {
   uint64_t *p = realloc(s->buf, n * sizeof *p);
   if (!p) return CS_E_NOMEM;
   s->buf = p;
+  if (s->need_sd) {
+    uint64_t *q = realloc(s->dist, n * sizeof *q);
+    if (!q) return CS_E_NOMEM;
+    s->dist = q;
+  }
   s->cap = n;
   return CS_OK;
 }
@@ -524,8 +533,10 @@ static void aa_job(stream *s) {
 ** distinct-line set). */
 static cs_status stream_job(stream *s) {
   if (s->sd) {
+    cs_sd_access_n(s->sd, s->buf, s->n, s->dist);
+    if (cs_sd_failed(s->sd)) return CS_E_NOMEM;
     for (size_t i = 0; i < s->n; i++) {
-      uint64_t d = cs_sd_access(s->sd, s->buf[i]);
+      uint64_t d = s->dist[i];
       if (d == CS_SD_COLD) { s->cold++; continue; }
       if (d >= s->hist_cap) {
         uint64_t cap = s->hist_cap ? s->hist_cap : 1024;
@@ -1034,6 +1045,219 @@ static void add_row(cs_result *a, const cs_result *b) {
 }
 
 /* ---------------------------------------------------------------------- */
+/* The shared L2                                                          */
+/* ---------------------------------------------------------------------- */
+
+/* One private cache of the L2 replay: a real cache, or a set of the lines
+** seen (infinite), or nothing (bypass). */
+typedef struct l1c {
+  int kind;                      /* cs_kind */
+  uint32_t line_nodes;
+  cs_cache *cache;               /* kind cache */
+  cs_map *seen;                  /* kind infinite */
+} l1c;
+
+static cs_status l1c_make(l1c *x, const cs_level_cfg *l) {
+  memset(x, 0, sizeof *x);
+  x->kind = l->kind;
+  x->line_nodes = l->line_nodes == 8 ? 8 : 1;
+  if (l->kind == CS_KIND_CACHE) return cs_cache_create(l, &x->cache);
+  if (l->kind == CS_KIND_INFINITE && !(x->seen = cs_map_create(1024))) return CS_E_NOMEM;
+  return CS_OK;
+}
+
+static void l1c_free(l1c *x) {
+  cs_cache_free(x->cache);
+  cs_map_free(x->seen);
+}
+
+/* 1 on a hit; -1 when out of memory. */
+static int l1c_access(l1c *x, uint64_t code) {
+  uint64_t line = cs_line_of(code, x->line_nodes);
+  if (x->kind == CS_KIND_CACHE) return x->cache->ops->access(x->cache, line);
+  if (x->kind == CS_KIND_INFINITE) {
+    int fresh = 0;
+    if (!cs_map_upsert(x->seen, line, 0, &fresh)) return -1;
+    return !fresh;
+  }
+  return 0;
+}
+
+/* The L2 replay of config ci, after the main pass.  The L2 is shared, so
+** what it sees depends on how the units' misses interleave; the model
+** (cachesim/README.md) is round-robin by ray: ray 0 of unit 0, ray 0 of
+** unit 1, ..., ray 0 of unit K-1, then ray 1 of each unit, and so on; a
+** unit whose rays are done drops out.  Each read goes through the unit's
+** private cache of its depth (replayed again here, read by read, with
+** exactly the misses of the main pass) and, on a miss, to the L2.
+**   1. make every unit's private caches, the L2, and one decoder per unit;
+**   2. walk the rays round-robin, one decoded chunk per unit at a time;
+**   3. fill rows[u] (unit u's requests to the L2) and rows[units] (all),
+**      with the 3C split of the L2 from its stack distances. */
+static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
+  const cs_config *cf = &R->configs[ci];
+  const uint32_t K = R->h->units;
+  const unsigned D = R->depth, nl = cf->unified ? 1 : D;
+  cs_status st = CS_OK;
+  l1c *l1 = calloc((size_t)K * nl, sizeof *l1);                        /* 1 */
+  fmt_decoder **dec = calloc(K, sizeof *dec);
+  fmt_chunk *ch = calloc(K, sizeof *ch);
+  size_t *chunk = calloc(K, sizeof *chunk), *left = calloc(K, sizeof *left);
+  uint32_t *ray = calloc(K, sizeof *ray);
+  l1c l2;
+  memset(&l2, 0, sizeof l2);
+  cs_sd *sd = NULL;
+  uint64_t *hist = NULL, hist_len = 0, cold = 0;
+  if (!l1 || !dec || !ch || !chunk || !left || !ray) st = CS_E_NOMEM;
+  for (uint32_t u = 0; u < K && !st; u++) {
+    for (unsigned d = 0; d < nl && !st; d++)
+      st = l1c_make(&l1[u * nl + d], cf->unified ? &cf->unified_cfg : cs_config_level(cf, d));
+    if (!st && !(dec[u] = fmt_decoder_create())) st = CS_E_NOMEM;
+    fmt_tr_unit_chunks(R->r, u, &chunk[u], &left[u]);
+    ch[u].ray_count = 0;
+  }
+  if (!st) st = l1c_make(&l2, &cf->l2);
+  const uint32_t l2ln = l2.line_nodes;
+  if (!st && !(sd = cs_sd_create(4096))) st = CS_E_NOMEM;
+  for (uint32_t u = 0; u <= K; u++) {
+    memset(&rows[u], 0, sizeof rows[u]);
+    rows[u].config = ci;
+    rows[u].unit = u < K ? (int)u : CS_UNIT_ALL;
+    rows[u].level = CS_LEVEL_L2;
+    rows[u].how = CS_HOW_SIMULATED;
+  }
+  for (int active = 1; active && !st;) {                                /* 2 */
+    active = 0;
+    for (uint32_t u = 0; u < K && !st; u++) {
+      if (ray[u] >= ch[u].ray_count) {          /* next chunk of unit u */
+        if (!left[u]) continue;
+        fmt_error fe;
+        memset(&fe, 0, sizeof fe);
+        if (fmt_tr_decode(R->r, chunk[u], dec[u], &ch[u], &fe)) {
+          char b[200];
+          st = cs_fail(diag, CS_E_TRACE, "%s", fmt_error_format(&fe, b, sizeof b));
+          break;
+        }
+        chunk[u]++;
+        left[u]--;
+        ray[u] = 0;
+        if (!ch[u].ray_count) { active = 1; continue; }
+      }
+      active = 1;
+      const fmt_chunk *c = &ch[u];
+      for (uint32_t j = c->ray_start[ray[u]]; j < c->ray_start[ray[u] + 1]; j++) {
+        uint64_t code = c->codes[j];
+        unsigned d = fmt_morton_depth(code);
+        if (d >= D) { st = CS_E_TRACE; break; }
+        int hit = l1c_access(&l1[u * nl + (cf->unified ? 0 : d)], code);
+        if (hit < 0) { st = CS_E_NOMEM; break; }
+        if (hit) continue;
+        cs_result *rw = &rows[u];
+        rw->accesses++;
+        int h2 = l1c_access(&l2, code);
+        if (h2 < 0) { st = CS_E_NOMEM; break; }
+        rw->hits += (uint64_t)h2;
+        uint64_t dist = cs_sd_access(sd, cs_line_of(code, l2ln));
+        if (dist == CS_SD_COLD) { cold++; continue; }
+        if (dist >= hist_len) {
+          uint64_t n2 = hist_len ? hist_len : 1024;
+          while (n2 <= dist) n2 *= 2;
+          uint64_t *p2 = realloc(hist, n2 * sizeof *p2);
+          if (!p2) { st = CS_E_NOMEM; break; }
+          memset(p2 + hist_len, 0, (n2 - hist_len) * sizeof *p2);
+          hist = p2;
+          hist_len = n2;
+        }
+        hist[dist]++;
+      }
+      ray[u]++;
+    }
+  }
+  if (!st && cs_sd_failed(sd)) st = CS_E_NOMEM;
+  if (!st) {                                                           /* 3 */
+    cs_result *all = &rows[K];
+    for (uint32_t u = 0; u < K; u++) {
+      cs_result *rw = &rows[u];
+      rw->misses = rw->accesses - rw->hits;
+      rw->osm_reads = rw->misses;
+      rw->naive_reads = rw->accesses;
+      rw->osm_bytes = (double)rw->osm_reads * 2.0 * l2ln;
+      all->accesses += rw->accesses;
+      all->hits += rw->hits;
+    }
+    all->misses = all->accesses - all->hits;
+    all->osm_reads = all->misses;
+    all->naive_reads = all->accesses;
+    all->osm_bytes = (double)all->osm_reads * 2.0 * l2ln;
+    all->cache_bytes = cf->l2.kind == CS_KIND_CACHE
+                           ? (double)cf->l2.lines * (cf->l2.tag_bits + cf->l2.data_bits) / 8.0 : 0;
+    /* The 3C split exists for the shared L2 as a whole only. */
+    uint64_t fa = cold;
+    uint64_t cap = cf->l2.kind == CS_KIND_CACHE ? cf->l2.lines
+                 : cf->l2.kind == CS_KIND_INFINITE ? UINT64_MAX : 0;
+    for (uint64_t k = cap; k < hist_len; k++) fa += hist[k];
+    all->compulsory = cold;
+    all->capacity = (int64_t)fa - (int64_t)cold;
+    all->conflict = (int64_t)all->misses - (int64_t)fa;
+    all->three_c = 1;
+    if (cf->l2.kind == CS_KIND_BYPASS) all->how = CS_HOW_BYPASS;
+  }
+  for (uint32_t u = 0; l1 && u < K; u++)
+    for (unsigned d = 0; d < nl; d++) l1c_free(&l1[u * nl + d]);
+  for (uint32_t u = 0; dec && u < K; u++) fmt_decoder_free(dec[u]);
+  l1c_free(&l2);
+  cs_sd_free(sd);
+  free(hist);
+  free(l1);
+  free(dec);
+  free(ch);
+  free(chunk);
+  free(left);
+  free(ray);
+  return st;
+}
+
+/* Order of the output rows: config, then units in order and the all-units
+** rows last, then depths, the unified row, the L2 row and the total row. */
+static long row_key_level(int level) {
+  return level >= 0 ? level : level == CS_LEVEL_UNIFIED ? 100 : level == CS_LEVEL_L2 ? 200 : 300;
+}
+static int row_cmp(const void *pa, const void *pb) {
+  const cs_result *a = pa, *b = pb;
+  if (a->config != b->config) return a->config < b->config ? -1 : 1;
+  long ua = a->unit == CS_UNIT_ALL ? 1L << 40 : a->unit;
+  long ub = b->unit == CS_UNIT_ALL ? 1L << 40 : b->unit;
+  if (ua != ub) return ua < ub ? -1 : 1;
+  long la = row_key_level(a->level), lb = row_key_level(b->level);
+  return la < lb ? -1 : la > lb;
+}
+
+/* Fold the L2 rows of config ci into the run: each total row (per unit and
+** all) now counts as OsM reads what misses the L2, and as hits what either
+** level served; the all-units total adds the L2's bytes. */
+static cs_status l2_merge(cs_run *run, size_t ci, const cs_result *rows, uint32_t K) {
+  for (size_t i = 0; i < run->nrows; i++) {
+    cs_result *t = &run->rows[i];
+    if (t->config != ci || t->level != CS_LEVEL_TOTAL) continue;
+    const cs_result *l2 = &rows[t->unit == CS_UNIT_ALL ? K : (uint32_t)t->unit];
+    t->hits += l2->hits;
+    t->misses = t->accesses - t->hits;
+    t->osm_reads = l2->osm_reads;
+    t->osm_bytes = l2->osm_bytes;
+    if (t->unit == CS_UNIT_ALL) t->cache_bytes += l2->cache_bytes;
+    t->three_c = 0;              /* the 3C split is per cache, not per system */
+    t->compulsory = 0;
+    t->capacity = t->conflict = 0;
+    t->how = less_exact(t->how, l2->how);
+  }
+  for (uint32_t u = 0; u <= K; u++) {
+    cs_status st = push_row(run, &rows[u]);
+    if (st) return st;
+  }
+  return CS_OK;
+}
+
+/* ---------------------------------------------------------------------- */
 /* cs_run_trace                                                           */
 /* ---------------------------------------------------------------------- */
 
@@ -1051,6 +1275,7 @@ static void runner_free(runner *R) {
   for (size_t i = 0; i < R->nstreams; i++) {
     stream *s = &R->streams[i];
     free(s->buf);
+    free(s->dist);
     cs_sd_free(s->sd);
     free(s->hist);
     cs_map_free(s->seen);
@@ -1112,9 +1337,15 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
   cs_status st = run ? CS_OK : CS_E_NOMEM;
   for (size_t ci = 0; ci < n && !st; ci++) {                          /* 1 */
     st = cs_config_check(&configs[ci], R.depth, diag);
-    if (!st && configs[ci].has_l2)
-      st = cs_fail(diag, CS_E_LIMIT, "config '%s': the shared L2 is not implemented in "
-                   "this build yet", configs[ci].name);
+    for (unsigned d = 0; !st && configs[ci].has_l2 && d <= R.depth; d++) {
+      const cs_level_cfg *l = d == R.depth ? &configs[ci].l2
+                            : configs[ci].unified ? &configs[ci].unified_cfg
+                            : cs_config_level(&configs[ci], d);
+      if (l->kind == CS_KIND_CACHE && l->policy && (l->policy->flags & CS_POL_NEXT_USE))
+        st = cs_fail(diag, CS_E_LIMIT, "config '%s': policy %s cannot be used with a shared "
+                     "L2 (the L2 replay has no next-use times)", configs[ci].name,
+                     l->policy->name);
+    }
   }
   if (!st) {
     R.dec = calloc(n * R.depth + 1, sizeof *R.dec);
@@ -1173,6 +1404,12 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
     size_t first, count;
     fmt_tr_unit_chunks(r, u, &first, &count);
     uint64_t per_depth[CS_MAX_LEVELS] = {0};
+    /* With no stream to fill, every level was decided from the footer
+    ** (whose checksum the reader verified): nothing to decode. */
+    if (R.nstreams == 0) {
+      count = 0;
+      memcpy(per_depth, us->level_accesses, sizeof per_depth);
+    }
     for (size_t k = first; k < first + count && !st; k++) {
       fmt_chunk ch;
       fmt_error fe;
@@ -1224,20 +1461,18 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
     all[i].cache_bytes *= R.h->units;
     st = push_row(run, &all[i]);
   }
-  /* Order: per config, the units' rows then the all-units rows. */
-  if (!st) {
-    cs_result *sorted = malloc(run->nrows * sizeof *sorted);
-    if (!sorted) st = CS_E_NOMEM;
-    size_t k = 0;
-    for (size_t ci = 0; ci < n && sorted; ci++)
-      for (size_t i = 0; i < run->nrows; i++)
-        if (run->rows[i].config == ci) sorted[k++] = run->rows[i];
-    if (sorted) {
-      free(run->rows);
-      run->rows = sorted;
-      run->caprows = run->nrows;
-    }
+  /* The shared L2s, then the order of the rows. */
+  for (size_t ci = 0; ci < n && !st; ci++) {
+    if (!configs[ci].has_l2) continue;
+    cs_result *l2rows = calloc((size_t)R.h->units + 1, sizeof *l2rows);
+    st = l2rows ? l2_pass(&R, ci, l2rows, diag) : CS_E_NOMEM;
+    if (!st) st = l2_merge(run, ci, l2rows, R.h->units);
+    if (!st) st = push_explain(run, ci, CS_LEVEL_L2, CS_HOW_SIMULATED, "l2: shared by %u "
+                               "units, fed with their misses round-robin by ray, replayed "
+                               "read by read", R.h->units);
+    free(l2rows);
   }
+  if (!st) qsort(run->rows, run->nrows, sizeof *run->rows, row_cmp);
   pool_stop(&R);
   fmt_decoder_free(dec);
   free(all);

@@ -7,11 +7,17 @@
 **      distinct-line counting by sorting.
 **   2. rcache, one cache as plain per-way arrays, and the three moments of
 **      a replacement policy written out per policy: a hit, the choice of a
-**      victim in a full set, the fill of a way.
+**      victim in a full set, the fill of a way; rc_open and rc_access make
+**      a cache and present one read to it.
 **   3. The fully associative LRU of the 3C split, as an array kept in
 **      recency order.
 **   4. ref_level (one cache over its reads) and ref_config (a config over
 **      a trace: per unit, per depth or unified).
+**   5. The shared L2: rstep, one cache replayed a read at a time (the
+**      rcache of section 2, a list of lines seen, or nothing), and
+**      ref_config_l2, which walks the units' rays round-robin through
+**      their private caches and the L2; ref_unit_misses, one unit's
+**      private misses in its own order.
 **
 ** Every policy below is read from the header comment of its file in
 ** cachesim/policy/ (and rrip.h, list.h for the shared parts).  Where a
@@ -314,6 +320,68 @@ static void rcache_free(rcache *c) {
   free(c->tree);
 }
 
+/* Make c a real cache of level l, every way empty: check the geometry,
+** find the policy, allocate the per-way arrays.  codes[0..n) is the raw
+** stream, which only OPT reads (it scans it for next uses).  A stepwise
+** replay (section 5, `stepwise` 1) has no stream ahead of it: it passes
+** none, and OPT is refused.  Returns 0, or -1 as ref_level. */
+static int rc_open(rcache *c, const cs_level_cfg *l, const uint64_t *codes, size_t n,
+                   int stepwise) {
+  memset(c, 0, sizeof *c);
+  if (l->line_nodes != 1 && l->line_nodes != 8) return -1;
+  uint64_t ways = l->ways ? l->ways : l->lines;
+  if (l->lines == 0 || ways == 0 || ways > l->lines || l->lines % ways) return -1;
+  c->pol = pol_of(l->policy ? cs_policy_name(l->policy) : "lru");
+  if (c->pol < 0 || (c->pol == P_OPT && stepwise)) return -1;
+  c->sets = l->lines / ways;
+  c->ways = ways;
+  if (l->index == CS_INDEX_LOW && !ref_pow2(c->sets)) return -1;
+  if (c->pol == P_PLRU && !ref_pow2(ways)) return -1;
+  c->index = l->index;
+  c->line_nodes = l->line_nodes;
+  c->rng = l->seed;
+  c->psel = R_PSEL_MAX >> 1;
+  c->codes = codes;
+  c->n = n;
+  size_t slots = (size_t)(c->sets * c->ways);
+  c->tag = calloc(slots, sizeof *c->tag);
+  c->valid = calloc(slots, 1);
+  c->stamp = calloc(slots, sizeof *c->stamp);
+  c->bit = calloc(slots, 1);
+  c->rrpv = calloc(slots, sizeof *c->rrpv);
+  c->nextuse = calloc(slots, sizeof *c->nextuse);
+  c->tree = calloc(slots, 1);
+  if (!c->tag || !c->valid || !c->stamp || !c->bit || !c->rrpv || !c->nextuse || !c->tree) {
+    rcache_free(c);
+    return -1;
+  }
+  return 0;
+}
+
+/* Read node `code`, the read at index t of the stream: search the set; on
+** a hit, the policy's hit rule; on a miss, the lowest empty way or else
+** the policy's victim, then its fill rule.  Returns 1 on a hit. */
+static int rc_access(rcache *c, uint64_t code, size_t t) {
+  uint64_t line = ref_line(code, c->line_nodes);
+  uint64_t set = ref_set(line, c->sets, c->index);
+  uint64_t base = set * c->ways;
+  uint64_t w, found = c->ways;
+  for (w = 0; w < c->ways; w++)
+    if (c->valid[base + w] && c->tag[base + w] == line) { found = w; break; }
+  if (found < c->ways) {
+    on_hit(c, base, set, found, t);
+    return 1;
+  }
+  uint64_t way = c->ways;
+  for (w = 0; w < c->ways; w++)
+    if (!c->valid[base + w]) { way = w; break; }
+  if (way == c->ways) way = victim(c, base, set);
+  c->tag[base + way] = line;
+  c->valid[base + way] = 1;
+  on_fill(c, base, set, way, t);
+  return 0;
+}
+
 /* ------------------------------------------------------------------------ */
 /* 3. The fully associative LRU of the 3C split                             */
 /* ------------------------------------------------------------------------ */
@@ -351,12 +419,9 @@ static int ref_fa_lru(const uint64_t *codes, size_t n, uint32_t line_nodes, uint
 
 /* One cache over its reads:
 **   1. bypass and infinite need no cache;
-**   2. check the geometry and find the policy;
-**   3. allocate the per-way arrays, every way empty;
-**   4. replay every read: search the set; on a hit, the policy's hit
-**      rule; on a miss, the lowest empty way or else the policy's victim,
-**      then its fill rule;
-**   5. the 3C counts. */
+**   2. make the cache (rc_open: geometry, policy, empty ways);
+**   3. replay every read (rc_access);
+**   4. the 3C counts. */
 int ref_level(const cs_level_cfg *l, const uint64_t *codes, size_t n, ref_counts *out) {
   memset(out, 0, sizeof *out);
   out->accesses = n;
@@ -374,60 +439,15 @@ int ref_level(const cs_level_cfg *l, const uint64_t *codes, size_t n, ref_counts
   }
   if (l->kind != CS_KIND_CACHE) return -1;
 
-  uint64_t ways = l->ways ? l->ways : l->lines;                        /* 2 */
-  if (l->lines == 0 || ways == 0 || ways > l->lines || l->lines % ways) return -1;
-  rcache c;
-  memset(&c, 0, sizeof c);
-  c.pol = pol_of(l->policy ? cs_policy_name(l->policy) : "lru");
-  if (c.pol < 0) return -1;
-  c.sets = l->lines / ways;
-  c.ways = ways;
-  if (l->index == CS_INDEX_LOW && !ref_pow2(c.sets)) return -1;
-  if (c.pol == P_PLRU && !ref_pow2(ways)) return -1;
-  c.index = l->index;
-  c.line_nodes = ln;
-  c.rng = l->seed;
-  c.psel = R_PSEL_MAX >> 1;
-  c.codes = codes;
-  c.n = n;
-
-  size_t slots = (size_t)(c.sets * c.ways);                            /* 3 */
-  c.tag = calloc(slots, sizeof *c.tag);
-  c.valid = calloc(slots, 1);
-  c.stamp = calloc(slots, sizeof *c.stamp);
-  c.bit = calloc(slots, 1);
-  c.rrpv = calloc(slots, sizeof *c.rrpv);
-  c.nextuse = calloc(slots, sizeof *c.nextuse);
-  c.tree = calloc(slots, 1);
-  if (!c.tag || !c.valid || !c.stamp || !c.bit || !c.rrpv || !c.nextuse || !c.tree) {
-    rcache_free(&c);
-    return -1;
-  }
-
-  for (size_t t = 0; t < n; t++) {                                     /* 4 */
-    uint64_t line = ref_line(codes[t], ln);
-    uint64_t set = ref_set(line, c.sets, c.index);
-    uint64_t base = set * c.ways;
-    uint64_t w, found = c.ways;
-    for (w = 0; w < c.ways; w++)
-      if (c.valid[base + w] && c.tag[base + w] == line) { found = w; break; }
-    if (found < c.ways) {
-      out->hits++;
-      on_hit(&c, base, set, found, t);
-      continue;
-    }
-    out->misses++;
-    uint64_t way = c.ways;
-    for (w = 0; w < c.ways; w++)
-      if (!c.valid[base + w]) { way = w; break; }
-    if (way == c.ways) way = victim(&c, base, set);
-    c.tag[base + way] = line;
-    c.valid[base + way] = 1;
-    on_fill(&c, base, set, way, t);
+  rcache c;                                                            /* 2 */
+  if (rc_open(&c, l, codes, n, 0)) return -1;
+  for (size_t t = 0; t < n; t++) {                                     /* 3 */
+    if (rc_access(&c, codes[t], t)) out->hits++;
+    else out->misses++;
   }
   rcache_free(&c);
 
-  if (ref_distinct(codes, n, ln, &out->compulsory)) return -1;         /* 5 */
+  if (ref_distinct(codes, n, ln, &out->compulsory)) return -1;         /* 4 */
   return ref_fa_lru(codes, n, ln, l->lines, &out->fa_misses);
 }
 
@@ -459,4 +479,201 @@ int ref_config(const cs_config *c, const ref_trace *t, ref_counts *out) {
     free(buf);
   }
   return 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* 5. The shared L2: a stepwise replay                                      */
+/* ------------------------------------------------------------------------ */
+
+/* One cache of the stepwise replay, read one read at a time: a real cache
+** (an rcache), the ideal cache (the lines seen so far, in an array
+** searched linearly) or none (bypass).  Every read presented to it is
+** kept, in order, so that at the end ref_level can replay the same reads
+** in one go: the 3C counts come from there, and its hits must equal the
+** stepwise ones (a check of the reference on itself). */
+typedef struct rstep {
+  const cs_level_cfg *l;         /* its settings */
+  rcache c;                      /* kind cache */
+  int open;                      /* c holds arrays */
+  uint64_t *seen;                /* kind infinite: the lines seen so far */
+  size_t nseen, capseen;
+  uint64_t *reads;               /* every read presented, in order */
+  size_t nreads, capreads;
+  uint64_t hits;                 /* stepwise hits */
+} rstep;
+
+/* Append x to the growing array *v of *n entries (*cap allocated). */
+static int push(uint64_t **v, size_t *n, size_t *cap, uint64_t x) {
+  if (*n == *cap) {
+    size_t c2 = *cap ? 2 * *cap : 64;
+    uint64_t *p = realloc(*v, c2 * sizeof *p);
+    if (!p) return -1;
+    *v = p;
+    *cap = c2;
+  }
+  (*v)[(*n)++] = x;
+  return 0;
+}
+
+static int rstep_open(rstep *s, const cs_level_cfg *l) {
+  memset(s, 0, sizeof *s);
+  s->l = l;
+  if (l->kind == CS_KIND_BYPASS) return 0;
+  if (l->kind == CS_KIND_INFINITE) return l->line_nodes == 1 || l->line_nodes == 8 ? 0 : -1;
+  if (l->kind != CS_KIND_CACHE || rc_open(&s->c, l, NULL, 0, 1)) return -1;
+  s->open = 1;
+  return 0;
+}
+
+/* Present one read: 1 on a hit, 0 on a miss, -1 out of memory. */
+static int rstep_read(rstep *s, uint64_t code) {
+  if (push(&s->reads, &s->nreads, &s->capreads, code)) return -1;
+  int hit = 0;
+  if (s->l->kind == CS_KIND_CACHE) {
+    hit = rc_access(&s->c, code, s->nreads - 1);
+  } else if (s->l->kind == CS_KIND_INFINITE) {
+    uint64_t line = ref_line(code, s->l->line_nodes);
+    for (size_t i = 0; i < s->nseen && !hit; i++) hit = s->seen[i] == line;
+    if (!hit && push(&s->seen, &s->nseen, &s->capseen, line)) return -1;
+  }
+  s->hits += (uint64_t)hit;
+  return hit;
+}
+
+static void rstep_free(rstep *s) {
+  if (s->open) rcache_free(&s->c);
+  s->open = 0;
+  free(s->seen);
+  free(s->reads);
+  s->seen = s->reads = NULL;
+}
+
+/* The counts of s (ref_level over the reads it saw), then free it.  -1
+** also when ref_level's hits are not the stepwise ones. */
+static int rstep_close(rstep *s, ref_counts *out) {
+  int rc = ref_level(s->l, s->reads, s->nreads, out);
+  if (!rc && out->hits != s->hits) rc = -1;
+  rstep_free(s);
+  return rc;
+}
+
+/* The private cache of depth d (or the unified one) as ref_config reads
+** the config: level[d], or the default when level[d] is unset. */
+static const cs_level_cfg *private_level(const cs_config *c, unsigned d) {
+  if (c->unified) return &c->unified_cfg;
+  return c->level[d].kind != CS_KIND_UNSET ? &c->level[d] : &c->deflt;
+}
+
+/* The depth of node code `code`, from its leading 1 bit; -1 if code is 0
+** or at depth >= depth. */
+static int code_depth(uint64_t code, unsigned depth) {
+  if (!code) return -1;
+  unsigned d = (unsigned)(63 - __builtin_clzll(code)) / 3;
+  return d < depth ? (int)d : -1;
+}
+
+/* The private caches of one unit: nl of them, from p[0]. */
+static int open_private(const cs_config *c, rstep *p, unsigned nl) {
+  for (unsigned d = 0; d < nl; d++)
+    if (rstep_open(&p[d], private_level(c, d))) {
+      while (d--) rstep_free(&p[d]);
+      return -1;
+    }
+  return 0;
+}
+
+/* One read of a unit through its private caches: 1 hit, 0 miss, -1 error. */
+static int private_read(const cs_config *c, unsigned depth, rstep *p, uint64_t code) {
+  int d = code_depth(code, depth);
+  if (d < 0) return -1;
+  return rstep_read(&p[c->unified ? 0 : (unsigned)d], code);
+}
+
+/* Unit u's misses in its private caches, read by read in its own order:
+**   1. make the unit's private caches, every way empty;
+**   2. present each read to the cache of its depth; keep the misses;
+**   3. check each cache against ref_level (rstep_close) and free it. */
+int ref_unit_misses(const cs_config *c, const ref_trace *t, unsigned u, uint64_t **out,
+                    size_t *n) {
+  unsigned nl = c->unified ? 1 : t->depth;
+  size_t cap = 0;
+  int rc = 0;
+  *out = NULL;
+  *n = 0;
+  rstep *p = calloc(nl, sizeof *p);
+  if (!p || u >= t->units || open_private(c, p, nl)) {           /* 1 */
+    free(p);
+    return -1;
+  }
+  for (size_t i = 0; i < t->n[u] && !rc; i++) {                            /* 2 */
+    int hit = private_read(c, t->depth, p, t->codes[u][i]);
+    if (hit < 0 || (!hit && push(out, n, &cap, t->codes[u][i]))) rc = -1;
+  }
+  for (unsigned d = 0; d < nl; d++) {                                      /* 3 */
+    ref_counts scratch;
+    if (rstep_close(&p[d], &scratch)) rc = -1;
+  }
+  free(p);
+  if (rc) { free(*out); *out = NULL; *n = 0; }
+  return rc;
+}
+
+/* The config with its shared L2 over the trace:
+**   1. check the ray boundaries; make every unit's private caches and the
+**      L2, every way empty;
+**   2. for r = 0, 1, ...: for each unit u in order that has a ray r, each
+**      read of ray r goes to u's private cache of its depth, and on a miss
+**      to the L2, counted in l2_out[u] (a unit whose rays are done is
+**      skipped; the walk ends when no unit has a ray r);
+**   3. each private cache's counts (ref_level over the reads it saw,
+**      checked against the stepwise hits) into l1_out;
+**   4. the L2's: per unit its requests and hits, and for all units
+**      ref_level over the requests in the order they came. */
+int ref_config_l2(const cs_config *c, const ref_trace_rays *tr, ref_counts *l1_out,
+                  ref_counts *l2_out) {
+  const ref_trace *t = &tr->t;
+  const unsigned K = t->units, nl = c->unified ? 1 : t->depth;
+  if (!c->has_l2) return -1;
+  for (unsigned u = 0; u < K; u++) {                                       /* 1 */
+    if (tr->ray_start[u][0] != 0 || tr->ray_start[u][tr->rays[u]] != t->n[u]) return -1;
+    for (size_t r = 0; r < tr->rays[u]; r++)
+      if (tr->ray_start[u][r] > tr->ray_start[u][r + 1]) return -1;
+  }
+  rstep *p = calloc((size_t)K * nl + 1, sizeof *p);
+  if (!p) return -1;
+  rstep *l2 = &p[(size_t)K * nl];
+  unsigned opened = 0;                     /* units whose caches exist */
+  while (opened < K && !open_private(c, &p[(size_t)opened * nl], nl)) opened++;
+  int rc = opened < K ? -1 : 0;
+  int l2_open = !rc && !rstep_open(l2, &c->l2);
+  if (!l2_open) rc = -1;
+  for (unsigned u = 0; u <= K; u++) memset(&l2_out[u], 0, sizeof l2_out[u]);
+
+  int more = 1;                                                            /* 2 */
+  for (size_t r = 0; more && !rc; r++) {
+    more = 0;
+    for (unsigned u = 0; u < K && !rc; u++) {
+      if (r >= tr->rays[u]) continue;
+      more = 1;
+      for (size_t i = tr->ray_start[u][r]; i < tr->ray_start[u][r + 1] && !rc; i++) {
+        uint64_t code = t->codes[u][i];
+        int hit = private_read(c, t->depth, &p[(size_t)u * nl], code);
+        if (hit < 0) { rc = -1; break; }
+        if (hit) continue;
+        int hit2 = rstep_read(l2, code);
+        if (hit2 < 0) { rc = -1; break; }
+        l2_out[u].accesses++;
+        l2_out[u].hits += (uint64_t)hit2;
+      }
+    }
+  }
+
+  for (unsigned u = 0; u < opened; u++)                                    /* 3 */
+    for (unsigned d = 0; d < nl; d++)
+      if (rstep_close(&p[(size_t)u * nl + d], &l1_out[(size_t)u * nl + d])) rc = -1;
+
+  for (unsigned u = 0; u < K; u++) l2_out[u].misses = l2_out[u].accesses - l2_out[u].hits;
+  if (l2_open && rstep_close(l2, &l2_out[K])) rc = -1;                     /* 4 */
+  free(p);
+  return rc;
 }

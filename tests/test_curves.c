@@ -210,7 +210,7 @@ static void test_sd_case(stream_kind kind, size_t n, uint64_t lines, uint64_t hi
   sd = cs_sd_create(hint);
   uint64_t *dist = malloc(n * sizeof *dist);
   for (size_t i = 0; i < n;) {
-    size_t m = t_randn(3) ? t_randn(40) : t_randn(5000);
+    size_t m = t_randn(3) ? t_randn(40) : t_randn(20000);
     if (m > n - i) m = n - i;
     cs_sd_access_n(sd, str + i, m, dist + i);
     i += m;

@@ -37,5 +37,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_bip = {
   "bip", "bimodal insertion: LIP, but 1 new line in 32 enters at MRU",
-  CS_POL_FILLS_FIRST, sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run,
+  CS_POL_FILLS_FIRST, sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run, pol_access,
 };

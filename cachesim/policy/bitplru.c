@@ -43,5 +43,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_bitplru = {
   "bitplru", "bit pseudo-LRU: evict the lowest way whose MRU bit is clear",
-  CS_POL_FILLS_FIRST, 1, sizeof(uint64_t), 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST, 1, sizeof(uint64_t), 0, NULL, pol_run, pol_access,
 };

@@ -22,5 +22,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_brrip = {
   "brrip", "bimodal RRIP: new lines get a distant prediction, 1 in 32 a long one",
-  CS_POL_FILLS_FIRST, 1, 0, 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST, 1, 0, 0, NULL, pol_run, pol_access,
 };

@@ -57,5 +57,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_drrip = {
   "drrip", "dynamic RRIP: set dueling picks SRRIP or BRRIP insertion",
-  CS_POL_FILLS_FIRST, 1, 0, sizeof(uint32_t), pol_reset, pol_run,
+  CS_POL_FILLS_FIRST, 1, 0, sizeof(uint32_t), pol_reset, pol_run, pol_access,
 };

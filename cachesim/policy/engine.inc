@@ -2,8 +2,8 @@
 ** engine.inc: the replay loop of a set-associative cache, as a template.
 **
 ** Every policy file defines three static inline hooks and then includes
-** this file, which defines `static void pol_run(...)`, the function its ops
-** table points at.  The loop is compiled once per policy with the hooks
+** this file, which defines `static void pol_run(...)` and `static int
+** pol_access(...)`, the functions its ops table points at.  The loop is compiled once per policy with the hooks
 ** inlined, so the hot path has no indirect call per access:
 **
 **   pol_hit(c, set, way, nu)   line `way` of `set` was hit;
@@ -30,51 +30,62 @@
 
 #include <assert.h>
 
+static inline int pol_one(cs_cache *c, const uint64_t line, const uint64_t nu) {
+  const uint64_t ways = c->ways;
+  const uint64_t set = cs_cache_set(c, line);    /* 1 */
+  uint64_t *tag = c->tag + set * ways;
+  uint64_t way = ways;
+  if (ways <= CS_LINEAR_WAYS) {
+    for (uint64_t w = 0; w < ways; w++)
+      if (tag[w] == line) { way = w; break; }
+  } else {
+    const uint64_t *slot = cs_map_find(c->where, line);
+    if (slot) way = *slot - set * ways;
+  }
+  if (way < ways) {                              /* 2 */
+    pol_hit(c, set, way, nu);
+    return 1;
+  }
+  if (c->fill[set] < ways) {                     /* 3 */
+    way = c->fill[set]++;
+  } else {
+    way = pol_victim(c, set);
+    assert(way < ways);
+    if (c->where) cs_map_erase(c->where, tag[way]);
+  }
+  tag[way] = line;
+  if (c->where) {
+    uint64_t *slot = cs_map_upsert(c->where, line, set * ways + way, NULL);
+    assert(slot);
+    (void)slot;
+  }
+  pol_fill(c, set, way, nu);
+  return 0;
+}
+
 static void pol_run(cs_cache *c, const uint64_t *lines, const uint64_t *next,
                     uint64_t base, size_t n) {
-  const uint64_t ways = c->ways;
-  uint64_t hits = 0, misses = 0;
+  uint64_t hits = 0;
   (void)next;
   (void)base;
   for (size_t k = 0; k < n; k++) {
-    const uint64_t line = lines[k];
 #ifdef OCTRACE_POLICY_NEXT_USE
-    const uint64_t nu = next[k];
+    hits += (uint64_t)pol_one(c, lines[k], next[k]);
 #else
-    const uint64_t nu = 0;
+    hits += (uint64_t)pol_one(c, lines[k], 0);
 #endif
-    const uint64_t set = cs_cache_set(c, line);  /* 1 */
-    uint64_t *tag = c->tag + set * ways;
-    uint64_t way = ways;
-    if (ways <= CS_LINEAR_WAYS) {
-      for (uint64_t w = 0; w < ways; w++)
-        if (tag[w] == line) { way = w; break; }
-    } else {
-      const uint64_t *slot = cs_map_find(c->where, line);
-      if (slot) way = *slot - set * ways;
-    }
-    if (way < ways) {                            /* 2 */
-      hits++;
-      pol_hit(c, set, way, nu);
-      continue;
-    }
-    misses++;                                    /* 3 */
-    if (c->fill[set] < ways) {
-      way = c->fill[set]++;
-    } else {
-      way = pol_victim(c, set);
-      assert(way < ways);
-      if (c->where) cs_map_erase(c->where, tag[way]);
-    }
-    tag[way] = line;
-    if (c->where) {
-      uint64_t *slot = cs_map_upsert(c->where, line, set * ways + way, NULL);
-      assert(slot);
-      (void)slot;
-    }
-    pol_fill(c, set, way, nu);
   }
   c->hits += hits;
-  c->misses += misses;
+  c->misses += n - hits;
   c->clock += n;
+}
+
+/* One access outside a stream (the shared L2's replay, run.c): no next-use
+** information, so policies that need it may not use this. */
+static int pol_access(cs_cache *c, uint64_t line) {
+  int hit = pol_one(c, line, UINT64_MAX);
+  c->hits += (uint64_t)hit;
+  c->misses += (uint64_t)!hit;
+  c->clock++;
+  return hit;
 }

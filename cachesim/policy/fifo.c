@@ -27,5 +27,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_fifo = {
   "fifo", "first in, first out: evict the line that came in first",
-  CS_POL_FILLS_FIRST, 0, sizeof(uint64_t), 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST, 0, sizeof(uint64_t), 0, NULL, pol_run, pol_access,
 };

@@ -29,5 +29,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_lip = {
   "lip", "LRU insertion: new lines enter at the LRU end, hits move to MRU",
-  CS_POL_FILLS_FIRST, sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run,
+  CS_POL_FILLS_FIRST, sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run, pol_access,
 };

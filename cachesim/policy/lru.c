@@ -30,5 +30,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 const cs_policy_ops cs_policy_lru = {
   "lru", "least recently used: evict the line unused for longest",
   CS_POL_FILLS_FIRST | CS_POL_LRU_STACK,
-  sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run,
+  sizeof(cs_link), sizeof(cs_ends), 0, pol_reset, pol_run, pol_access,
 };

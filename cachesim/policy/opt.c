@@ -35,5 +35,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_opt = {
   "opt", "Belady's OPT: evict the line next used farthest in the future",
-  CS_POL_FILLS_FIRST | CS_POL_NEXT_USE, sizeof(uint64_t), 0, 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST | CS_POL_NEXT_USE, sizeof(uint64_t), 0, 0, NULL, pol_run, pol_access,
 };

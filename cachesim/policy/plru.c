@@ -40,5 +40,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 ** policies flagged CS_POL_SET_PER_WAY. */
 const cs_policy_ops cs_policy_plru = {
   "plru", "tree pseudo-LRU: follow one bit per tree node to the older half",
-  CS_POL_FILLS_FIRST | CS_POL_SET_PER_WAY | CS_POL_POW2_WAYS, 0, 1, 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST | CS_POL_SET_PER_WAY | CS_POL_POW2_WAYS, 0, 1, 0, NULL, pol_run, pol_access,
 };

@@ -25,5 +25,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_random = {
   "random", "random: evict a way drawn from the seeded generator",
-  CS_POL_FILLS_FIRST, 0, 0, 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST, 0, 0, 0, NULL, pol_run, pol_access,
 };

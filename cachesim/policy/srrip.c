@@ -21,5 +21,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_srrip = {
   "srrip", "static RRIP: new lines get a long re-reference prediction (RRPV 2 of 3)",
-  CS_POL_FILLS_FIRST, 1, 0, 0, NULL, pol_run,
+  CS_POL_FILLS_FIRST, 1, 0, 0, NULL, pol_run, pol_access,
 };

@@ -32,3 +32,8 @@ endif()
 add_executable(bench_cachesim bench_cachesim.c ../refsim.c)
 target_include_directories(bench_cachesim PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/cachesim)
 target_link_libraries(bench_cachesim PRIVATE octrace_cs octrace_warnings)
+
+# The stack-distance engine (cs_sd) against the naive LRU stack.
+add_executable(bench_curve bench_curve.c)
+target_include_directories(bench_curve PRIVATE ${CMAKE_SOURCE_DIR}/cachesim)
+target_link_libraries(bench_curve PRIVATE octrace_cs octrace_synth octrace_warnings)
