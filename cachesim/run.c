@@ -475,9 +475,10 @@ static cs_status group_aa(runner *R) {
     c->how = CS_HOW_CURVE;
     cs_cache_free(c->cache);
     c->cache = NULL;
-    R->dec[c->config * R->depth + (c->level < 0 ? 0 : (unsigned)c->level)].how = CS_HOW_CURVE;
+    /* The rows still say `simulated`: the pass is an exact replay of every
+    ** one of these caches, and a row's `how` must not depend on which other
+    ** configs share its run. */
     cs_explain *e = &R->run->explain[c->explain];
-    e->how = CS_HOW_CURVE;
     char lv[16];
     snprintf(lv, sizeof lv, c->level < 0 ? "unified" : "depth %d", c->level);
     snprintf(e->why, sizeof e->why, "%s: LRU, %" PRIu64 " sets x %u ways, read off the "
@@ -976,7 +977,7 @@ static void unit_rows(runner *R, uint32_t u) {
       default: {
         const consumer *c = &R->cons[d->consumer];
         /* Collapsed repeats are hits the cache never saw. */
-        row->misses = c->cache->misses;
+        row->misses = consumer_misses(R, c);
         if (s->sd) {
           uint64_t fa = fa_misses(s, lines);
           row->compulsory = s->cold;
