@@ -682,6 +682,12 @@ static void pool_stop(runner *R) {
 static void build_routes(runner *R) {
   R->simple = 1;
   for (size_t i = 0; i < R->nstreams; i++) R->simple &= !R->streams[i].sampled;
+  /* split_simple keeps one write position per depth, so no stream may be
+  ** fed by two depths: a unified stream (every depth) takes the general
+  ** loop. */
+  for (int ln = 0; ln < 2; ln++)
+    for (int smp = 0; smp < 2; smp++)
+      if (R->level_stream[CS_MAX_LEVELS][ln][smp] >= 0) R->simple = 0;
   for (unsigned d = 0; d < R->depth; d++) {
     int k = 0;
     for (int which = 0; which < 2; which++) {
@@ -1119,7 +1125,7 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
   }
   if (!st) st = l1c_make(&l2, &cf->l2);
   const uint32_t l2ln = l2.line_nodes;
-  if (!st && !(sd = cs_sd_create(4096))) st = CS_E_NOMEM;
+  if (!st && R->opts->three_c && !(sd = cs_sd_create(4096))) st = CS_E_NOMEM;
   for (uint32_t u = 0; u <= K; u++) {
     memset(&rows[u], 0, sizeof rows[u]);
     rows[u].config = ci;
@@ -1130,8 +1136,7 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
   for (int active = 1; active && !st;) {                                /* 2 */
     active = 0;
     for (uint32_t u = 0; u < K && !st; u++) {
-      if (ray[u] >= ch[u].ray_count) {          /* next chunk of unit u */
-        if (!left[u]) continue;
+      while (ray[u] >= ch[u].ray_count && left[u] && !st) {   /* next chunk */
         fmt_error fe;
         memset(&fe, 0, sizeof fe);
         if (fmt_tr_decode(R->r, chunk[u], dec[u], &ch[u], &fe)) {
@@ -1142,8 +1147,9 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
         chunk[u]++;
         left[u]--;
         ray[u] = 0;
-        if (!ch[u].ray_count) { active = 1; continue; }
       }
+      if (st) break;
+      if (ray[u] >= ch[u].ray_count) continue;   /* unit u is done */
       active = 1;
       const fmt_chunk *c = &ch[u];
       for (uint32_t j = c->ray_start[ray[u]]; j < c->ray_start[ray[u] + 1]; j++) {
@@ -1158,6 +1164,7 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
         int h2 = l1c_access(&l2, code);
         if (h2 < 0) { st = CS_E_NOMEM; break; }
         rw->hits += (uint64_t)h2;
+        if (!sd) continue;
         uint64_t dist = cs_sd_access(sd, cs_line_of(code, l2ln));
         if (dist == CS_SD_COLD) { cold++; continue; }
         if (dist >= hist_len) {
@@ -1174,7 +1181,7 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
       ray[u]++;
     }
   }
-  if (!st && cs_sd_failed(sd)) st = CS_E_NOMEM;
+  if (!st && sd && cs_sd_failed(sd)) st = CS_E_NOMEM;
   if (!st) {                                                           /* 3 */
     cs_result *all = &rows[K];
     for (uint32_t u = 0; u < K; u++) {
@@ -1197,11 +1204,15 @@ static cs_status l2_pass(runner *R, size_t ci, cs_result *rows, cs_diag *diag) {
     uint64_t cap = cf->l2.kind == CS_KIND_CACHE ? cf->l2.lines
                  : cf->l2.kind == CS_KIND_INFINITE ? UINT64_MAX : 0;
     for (uint64_t k = cap; k < hist_len; k++) fa += hist[k];
-    all->compulsory = cold;
-    all->capacity = (int64_t)fa - (int64_t)cold;
-    all->conflict = (int64_t)all->misses - (int64_t)fa;
-    all->three_c = 1;
+    if (sd) {
+      all->compulsory = cold;
+      all->capacity = (int64_t)fa - (int64_t)cold;
+      all->conflict = (int64_t)all->misses - (int64_t)fa;
+      all->three_c = 1;
+    }
     if (cf->l2.kind == CS_KIND_BYPASS) all->how = CS_HOW_BYPASS;
+    for (uint32_t u = 0; u <= K; u++)
+      if (!rows[u].accesses) rows[u].how = CS_HOW_EMPTY;
   }
   for (uint32_t u = 0; l1 && u < K; u++)
     for (unsigned d = 0; d < nl; d++) l1c_free(&l1[u * nl + d]);
@@ -1342,7 +1353,10 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
       const cs_level_cfg *l = d == R.depth ? &configs[ci].l2
                             : configs[ci].unified ? &configs[ci].unified_cfg
                             : cs_config_level(&configs[ci], d);
-      if (l->kind == CS_KIND_CACHE && l->policy && (l->policy->flags & CS_POL_NEXT_USE))
+      if (d == R.depth && opts->sample < 1.0)
+        st = cs_fail(diag, CS_E_LIMIT, "config '%s': --sample cannot be used with a shared L2 "
+                     "(the L2 replay is exact, its private rows would not be)", configs[ci].name);
+      else if (l->kind == CS_KIND_CACHE && l->policy && (l->policy->flags & CS_POL_NEXT_USE))
         st = cs_fail(diag, CS_E_LIMIT, "config '%s': policy %s cannot be used with a shared "
                      "L2 (the L2 replay has no next-use times)", configs[ci].name,
                      l->policy->name);

@@ -2,7 +2,7 @@
 ** sweep.c: the design-space runner (build/bin/sweep).
 **
 **   sweep plan FILE [--cache DIR] [-o RESULTS.csv]
-**   sweep run FILE [-j N] [-o RESULTS.csv] [--cache DIR] [--quiet]
+**   sweep run FILE [-j N] [-o RESULTS.csv] [--cache DIR] [--unit-rows] [--quiet]
 **   sweep export FILE (--gnu-parallel | --slurm) -o DIR [--cache DIR] [-j N]
 **   sweep job FILE (--scene KEY | --trace KEY) [-o PART.csv] [--cache DIR]
 **   sweep merge RESULTS.csv... -o OUT.csv
@@ -77,7 +77,7 @@ static int die(int code, const char *fmt, ...) {
 
 static void usage(FILE *f) {
   fputs("usage: sweep plan FILE [--cache DIR] [-o RESULTS.csv]\n"
-        "       sweep run FILE [-j N] [-o RESULTS.csv] [--cache DIR] [--quiet]\n"
+        "       sweep run FILE [-j N] [-o RESULTS.csv] [--cache DIR] [--unit-rows] [--quiet]\n"
         "       sweep export FILE (--gnu-parallel | --slurm) -o DIR [--cache DIR] [-j N]\n"
         "       sweep job FILE (--scene KEY | --trace KEY) [-o PART.csv] [--cache DIR]\n"
         "       sweep merge RESULTS.csv... -o OUT.csv\n"
@@ -204,6 +204,9 @@ typedef struct ctx {
   size_t jobs_done, points_done, points_total;
   double t0;
   int progress;                  /* draw the bar */
+  int unit_rows;                 /* --unit-rows: per-unit rows too */
+  double t_trace, t_sim;         /* seconds spent in tracegen and in
+                                    cachesim batches, summed over workers */
   int failed;                    /* a job failed: stop taking new ones */
   char err[SW_MSG];                 /* its message */
 } ctx;
@@ -282,19 +285,21 @@ static int make_trace(ctx *c, const sw_trace *t, char *msg, size_t n) {
 }
 
 /* Write the CSV rows of the points pts[0..np) of trace t, simulated in run,
-** to f.  Per-unit rows are kept only when there are several units. */
+** to f: the rows of unit `all`, and with --unit-rows (c->unit_rows) also
+** each unit's when there are several. */
 static void write_rows(FILE *f, const ctx *c, const sw_trace *t, const sw_point *const *pts,
                        size_t np, const cs_run *run) {
   uint32_t units = (uint32_t)strtoul(t->level[SW_T_UNITS], NULL, 10);
+  int per_unit = c->unit_rows && units > 1;
   for (size_t pi = 0; pi < np; pi++) {
     size_t nrows = 0;
     for (size_t i = 0; i < cs_run_result_count(run); i++) {
       const cs_result *r = cs_run_result(run, i);
-      nrows += r->config == pi && (units > 1 || r->unit == CS_UNIT_ALL);
+      nrows += r->config == pi && (per_unit || r->unit == CS_UNIT_ALL);
     }
     for (size_t i = 0; i < cs_run_result_count(run); i++) {
       const cs_result *r = cs_run_result(run, i);
-      if (r->config != pi || (units == 1 && r->unit != CS_UNIT_ALL)) continue;
+      if (r->config != pi || (!per_unit && r->unit != CS_UNIT_ALL)) continue;
       for (int k = 0; k < SW_T_NTRACE; k++) {
         cs_csv_field(f, t->level[k]);
         fputc(',', f);
@@ -309,7 +314,6 @@ static void write_rows(FILE *f, const ctx *c, const sw_trace *t, const sw_point 
       cs_csv_row(f, r, pts[pi]->config);
     }
   }
-  (void)c;
 }
 
 static int write_all(int fd, const char *buf, size_t n) {
@@ -337,7 +341,9 @@ static int trace_job(ctx *c, size_t ti, int out_fd, char *msg, size_t n) {
       pts[np++] = &p->points[i];
   int rc = 0;
   if (!np) goto out;
+  double ta = now();
   if ((rc = make_trace(c, t, msg, n))) goto out;
+  double tb = now();
   for (size_t i = 0; i < np; i++) {
     sw_diag d;
     if (sw_point_config(c->spec, pts[i]->level, pts[i]->config, &cfg[i], &d)) {
@@ -373,6 +379,8 @@ static int trace_job(ctx *c, size_t ti, int out_fd, char *msg, size_t n) {
       write_rows(mf, c, t, pts, np, run);
       fclose(mf);
       pthread_mutex_lock(&c->lock);
+      c->t_trace += tb - ta;
+      c->t_sim += now() - tb;
       if (write_all(out_fd, buf, len) || fsync(out_fd)) {
         snprintf(msg, n, "cannot append to the results file: %s", strerror(errno));
         rc = -1;
@@ -454,7 +462,7 @@ static int run_queue(ctx *c, int scenes, unsigned jobs) {
 typedef struct opts {
   const char *file, *out, *cache;
   unsigned jobs;
-  int quiet, gnu_parallel, slurm;
+  int quiet, gnu_parallel, slurm, unit_rows;
   const char *scene_key, *trace_key;
 } opts;
 
@@ -555,6 +563,7 @@ static int cmd_run(const opts *o) {
   memset(&c, 0, sizeof c);
   c.spec = s;
   c.plan = p;
+  c.unit_rows = o->unit_rows;
   unsigned jobs = o->jobs ? o->jobs : ncores();
   c.tool_threads = jobs >= ncores() ? 1 : ncores() / jobs;
   c.progress = !o->quiet && isatty(2);
@@ -594,9 +603,10 @@ static int cmd_run(const opts *o) {
   double t1 = now();
   if (c.nqueue && run_queue(&c, 0, jobs)) { rc = die(1, "%s", c.err); goto end2; }
   if (!o->quiet)
-    fprintf(stderr, "sweep %s: %zu points written to %s (%zu already there); voxelize %.1f s, "
-            "trace and simulate %.1f s\n", s->name, c.points_done, out, c.ndone, t_scenes,
-            now() - t1);
+    fprintf(stderr, "sweep %s: %zu points written to %s (%zu already there); wall: voxelize "
+            "%.1f s, traces %.1f s; in the trace jobs, summed over %u workers: tracegen "
+            "%.1f s, cachesim %.1f s\n", s->name, c.points_done, out, c.ndone, t_scenes,
+            now() - t1, jobs, c.t_trace, c.t_sim);
 end2:
   free(need_scene);
   free(need_trace);
@@ -620,6 +630,7 @@ static int cmd_job(const opts *o) {
   memset(&c, 0, sizeof c);
   c.spec = s;
   c.plan = p;
+  c.unit_rows = o->unit_rows;
   c.tool_threads = o->jobs ? o->jobs : 1;
   pthread_mutex_init(&c.lock, NULL);
   char msg[SW_MSG] = "";
@@ -710,7 +721,8 @@ static int cmd_export(const opts *o) {
       if (which == 0) {
         fprintf(f, " --scene s%016" PRIx64 "\n", p->scenes[i].key);
       } else {
-        fprintf(f, " --trace t%016" PRIx64 " -o ", p->traces[i].key);
+        fprintf(f, "%s --trace t%016" PRIx64 " -o ", o->unit_rows ? " --unit-rows" : "",
+                p->traces[i].key);
         char part[PATH_MAX + 64];
         snprintf(part, sizeof part, "%s/parts/t%016" PRIx64 ".csv", abs_out, p->traces[i].key);
         shq(f, part);
@@ -805,6 +817,7 @@ int main(int argc, char **argv) {
       if (*end || j < 1 || j > 64) { free(inputs); return die(2, "-j: '%s' is not in 1..64", v); }
       o.jobs = (unsigned)j;
     } else if (!strcmp(a, "--quiet")) o.quiet = 1;
+    else if (!strcmp(a, "--unit-rows")) o.unit_rows = 1;
     else if (!strcmp(a, "--gnu-parallel")) o.gnu_parallel = 1;
     else if (!strcmp(a, "--slurm")) o.slurm = 1;
     else if (!strcmp(a, "--scene")) { NEED(); o.scene_key = v; }

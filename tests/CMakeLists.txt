@@ -38,6 +38,9 @@ target_include_directories(test_cachesim_l2 PRIVATE ${CMAKE_SOURCE_DIR}/cachesim
 octrace_test(test_config test_config.c)
 target_link_libraries(test_config PRIVATE octrace_cs)
 target_include_directories(test_config PRIVATE ${CMAKE_SOURCE_DIR}/cachesim)
+octrace_test(test_spec test_spec.c)
+target_link_libraries(test_spec PRIVATE octrace_sw)
+target_include_directories(test_spec PRIVATE ${CMAKE_SOURCE_DIR}/sweeps)
 
 add_subdirectory(bench)
 

@@ -27,7 +27,9 @@
 **      SRRIP on sequences where a repeated read changes the outcome.
 **   4. Golden miss counts of every policy on one fixed small trace.
 **   5. Bypass = reads, infinite = distinct lines, presets naive and
-**      thesis:L, a config mixing kinds and policies across depths.
+**      thesis:L, a config mixing kinds and policies across depths, unified
+**      caches; then each of these configs run alone, against the same
+**      reference (a run's fast paths depend on the mix of its configs).
 **   6. Bad traces: a truncated file, and a corrupt payload byte in the
 **      middle of a later unit; the run fails with CS_E_TRACE and returns
 **      no run.  Impossible geometries fail before any pass.
@@ -796,7 +798,7 @@ static void test_kinds_presets(void) {
   mtrace *m = gen_octree_g(7, 3, 200, t_rand64);
   char path[300];
   if (mt_write(m, "kinds", 1000, path, sizeof path)) { mt_free(m); return; }
-  cs_config cf[8];
+  cs_config cf[10];
   size_t n = 0;
   cs_diag d;
   /* bypass everywhere, infinite everywhere (1- and 8-node lines) */
@@ -835,10 +837,38 @@ static void test_kinds_presets(void) {
   cf[n].unified = 1;
   cs_level_default(&cf[n].unified_cfg);
   cf[n++].unified_cfg.kind = CS_KIND_BYPASS;
+  /* Two real unified caches. */
+  cs_config_init(&cf[n], "unified-lru");
+  cf[n].unified = 1;
+  cs_level_default(&cf[n].unified_cfg);
+  cf[n].unified_cfg.lines = 64;
+  cf[n++].unified_cfg.ways = 4;
+  cs_config_init(&cf[n], "unified-srrip8");
+  cf[n].unified = 1;
+  cs_level_default(&cf[n].unified_cfg);
+  cf[n].unified_cfg.lines = 32;
+  cf[n].unified_cfg.ways = 2;
+  cf[n].unified_cfg.line_nodes = 8;
+  cf[n].unified_cfg.data_bits = 128;
+  cf[n].unified_cfg.index = CS_INDEX_XOR;
+  cf[n++].unified_cfg.policy = cs_policy_find("srrip");
   for (size_t i = 0; i < n; i++)
     if (!T_EQ_INT(cs_config_check(&cf[i], m->depth, &d), CS_OK)) fprintf(stderr, "  %s\n", d.msg);
   ref_counts **ref = ref_all(m, cf, n);
   cs_run *run = run_all_modes("kinds and presets", path, cf, n, m, ref);
+  /* Each config alone: its rows must not depend on the others of its run
+  ** (a run of one kind of config takes paths a mixed batch does not). */
+  for (size_t i = 0; i < n; i++)
+    for (int analytic = 0; analytic <= 1; analytic++) {
+      cs_status st;
+      cs_run *one = run_path(path, &cf[i], 1, analytic, 1, 1, &st, &d);
+      if (!T_EQ_INT(st, CS_OK)) continue;
+      char label[120];
+      snprintf(label, sizeof label, "config %.63s alone (analytic %d)", cf[i].name, analytic);
+      unsigned long bad = check_run(label, one, &cf[i], 1, m, &ref[i], analytic, 1);
+      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
+      cs_run_free(one);
+    }
   ref_free(ref, n);
   if (run) {
     /* Against the footer directly: bypass misses = reads, infinite misses

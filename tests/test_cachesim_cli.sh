@@ -6,6 +6,9 @@
 #     documented columns, every row has as many fields, and the naive
 #     config's all-units total reads the OsM once per read: osm_reads ==
 #     naive_reads == the accesses traceinfo reports;
+#   - a shared L2 (thesis:64 plus --level l2:...): an l2 row per unit and
+#     for all units, whose OsM reads are the all-units total's and no more
+#     than without the L2;
 #   - the same to JSON parses (Debian's python3) and agrees with the CSV;
 #   - --explain writes one line per (config, depth) to stderr, none to the
 #     output;
@@ -48,6 +51,24 @@ check "naive hits 0" '[ "$(echo "$naive_total" | cut -d, -f6)" = 0 ]'
 thesis_total=$(awk -F, '$2 == "thesis:4096" && $3 == "all" && $4 == "total"' "$tmp/out.csv")
 check "thesis total reads fewer" '[ -n "$thesis_total" ] && [ "$(echo "$thesis_total" | cut -d, -f12)" -lt "$accesses" ]'
 check "thesis 3C sums to misses" '[ -z "$(awk -F, "NR > 1 && \$8 != \"\" && \$8 + \$9 + \$10 != \$7" "$tmp/out.csv")" ]'
+
+# A shared L2 behind the thesis's caches: an l2 row for each unit and for
+# all units (2 x (6 depths + l2 + total) + the same for all); the all-units
+# l2 row's OsM reads are the all-units total's, and no more than the same
+# config's without the L2 (the L2 only sees what the private caches miss).
+"$bin/cachesim" "$tmp/t.trace" --preset thesis:64 --level l2:lines=1024,ways=4 --format csv \
+  -o "$tmp/l2.csv" 2>"$tmp/err"
+check "l2 run exits 0" '[ $? -eq 0 ] && [ ! -s "$tmp/err" ]'
+check "l2 csv row count" '[ "$(tail -n +2 "$tmp/l2.csv" | wc -l)" -eq 24 ]'
+check "l2 rows: units 0, 1, all" '[ "$(awk -F, "NR > 1 && \$4 == \"l2\" {printf \"%s \", \$3}" "$tmp/l2.csv")" = "0 1 all " ]'
+l2_all=$(awk -F, '$3 == "all" && $4 == "l2" {print $12}' "$tmp/l2.csv")
+l2_total=$(awk -F, '$3 == "all" && $4 == "total" {print $12}' "$tmp/l2.csv")
+check "all-units l2 osm_reads == total osm_reads" '[ -n "$l2_all" ] && [ "$l2_all" = "$l2_total" ]'
+check "l2 requests are summed over units" '[ "$(awk -F, "\$4 == \"l2\" && \$3 != \"all\" {s += \$5} END {print s}" "$tmp/l2.csv")" = "$(awk -F, "\$4 == \"l2\" && \$3 == \"all\" {print \$5}" "$tmp/l2.csv")" ]'
+check "l2 3C sums to its misses" '[ -z "$(awk -F, "\$4 == \"l2\" && \$8 != \"\" && \$8 + \$9 + \$10 != \$7" "$tmp/l2.csv")" ]'
+"$bin/cachesim" "$tmp/t.trace" --preset thesis:64 --format csv -o "$tmp/nol2.csv" 2>"$tmp/err"
+nol2_total=$(awk -F, '$3 == "all" && $4 == "total" {print $12}' "$tmp/nol2.csv")
+check "an l2 reads the OsM no more" '[ -n "$nol2_total" ] && [ "$l2_total" -le "$nol2_total" ] && [ "$l2_total" -gt 0 ]'
 
 # JSON of the same: parses, and the thesis's outputs match the CSV.
 "$bin/cachesim" "$tmp/t.trace" --preset naive --preset thesis:4096 --format json -o "$tmp/out.json" 2>"$tmp/err"
@@ -118,6 +139,6 @@ done
 check "a payload byte flipped, footer intact" '[ $flipped -eq 1 ]'
 bad 1 "$tmp/flip.trace" --preset thesis:64
 bad 1 "$tmp/flip.trace" --level default:lines=8,policy=opt
-check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e cut.trace -e flip.trace -e badkey.yaml)" ]'
+check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e l2.csv -e nol2.csv -e cut.trace -e flip.trace -e badkey.yaml)" ]'
 echo "$pass passed, $fail failed"
 [ $fail -eq 0 ]

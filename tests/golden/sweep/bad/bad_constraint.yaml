@@ -1,0 +1,6 @@
+name: c
+trace:
+  scene: teapot
+constraints:
+  - lines >= ways
+  - lines >= wayz

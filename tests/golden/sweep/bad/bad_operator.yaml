@@ -1,0 +1,4 @@
+name: c
+trace:
+  scene: teapot
+constraints: ["lines =< ways"]

@@ -1,0 +1,4 @@
+name: e
+trace:
+  scene: teapot
+  tile: []

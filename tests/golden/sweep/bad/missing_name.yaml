@@ -1,0 +1,3 @@
+# no name
+trace:
+  scene: teapot

@@ -1,0 +1,3 @@
+name: m
+trace:
+  depth: [5, 6]

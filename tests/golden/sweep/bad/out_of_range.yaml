@@ -1,0 +1,4 @@
+name: o
+trace:
+  scene: teapot
+  depth: [5, 22]

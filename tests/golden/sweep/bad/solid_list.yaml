@@ -1,0 +1,4 @@
+name: s
+trace:
+  scene: teapot
+  solid: [true, false]

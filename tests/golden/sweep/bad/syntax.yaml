@@ -1,0 +1,2 @@
+name: s
+trace: {scene: [teapot, bunny}

@@ -1,0 +1,4 @@
+name: u
+trace:
+  scene: teapot
+  depht: [5, 6]

@@ -1,0 +1,5 @@
+name: p
+trace:
+  scene: teapot
+cache:
+  policy: [lru, lfu]
