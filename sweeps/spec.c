@@ -527,7 +527,7 @@ static int find_dup(char *const *s, const size_t *lines, size_t n, size_t *dup, 
   qsort(v, n, sizeof *v, sref_cmp);
   size_t best = n;
   for (size_t i = 1; i < n; i++)
-    if (0) best = i;
+    if (!strcmp(v[i].s, v[i - 1].s) && (best == n || v[i].idx < v[best].idx)) best = i;
   if (best < n) {
     *dup = v[best].idx;
     *first = v[best - 1].idx;

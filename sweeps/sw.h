@@ -67,7 +67,8 @@ typedef struct sw_camera {
 } sw_camera;
 
 /* A factor: a list of levels, each a string as written in the file
-** ("1920x1080", "full", "thesis:4096"); cameras are kept apart. */
+** ("1920x1080", "full", "thesis"), normalized (sweep.md); cameras are
+** kept apart. */
 typedef struct sw_factor {
   char **v;                      /* levels, in file order */
   size_t n;                      /* >= 1 */
