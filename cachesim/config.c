@@ -1121,41 +1121,20 @@ cs_status cs_config_load(const char *path, cs_config **out, size_t *n, cs_diag *
   if (n) *n = 0;
   if (!path || !out || !n) return cs_fail(diag, CS_E_ARG, "no path or output given");
   clean(pb, path, sizeof pb - 4);
-  FILE *f = fopen(path, "rb");
-  if (!f)
-    return cs_fail(diag, CS_E_IO, "%s: cannot open: %s", pb, strerror_r(errno, eb, sizeof eb));
-  size_t cap = 1 << 14, len = 0, k;
-  char *buf = malloc(cap);
-  if (!buf) {
-    fclose(f);
-    return cs_fail(diag, CS_E_NOMEM, "%s: out of memory", pb);
+  char *buf;
+  size_t len;
+  fmt_error fe;
+  memset(&fe, 0, sizeof fe);
+  switch (fmt_read_file(path, CS_CONFIG_MAX_BYTES, &buf, &len, &fe)) {
+  case FMT_OK: break;
+  case FMT_E_NOMEM: return cs_fail(diag, CS_E_NOMEM, "%s: out of memory", pb);
+  case FMT_E_LIMIT:
+    return cs_fail(diag, CS_E_LIMIT, "%s: larger than the %zu MiB a config file may be", pb,
+                   (size_t)CS_CONFIG_MAX_BYTES >> 20);
+  default:
+    return cs_fail(diag, CS_E_IO, "%s: cannot %s: %s", pb, fe.what,
+                   strerror_r(fe.sys_errno, eb, sizeof eb));
   }
-  while ((k = fread(buf + len, 1, cap - len, f)) > 0) {
-    len += k;
-    if (len > CS_CONFIG_MAX_BYTES) {
-      fclose(f);
-      free(buf);
-      return cs_fail(diag, CS_E_LIMIT, "%s: larger than the %zu MiB a config file may be", pb,
-                     CS_CONFIG_MAX_BYTES >> 20);
-    }
-    if (len == cap) {
-      char *nb = realloc(buf, cap * 2);
-      if (!nb) {
-        fclose(f);
-        free(buf);
-        return cs_fail(diag, CS_E_NOMEM, "%s: out of memory", pb);
-      }
-      buf = nb;
-      cap *= 2;
-    }
-  }
-  if (ferror(f)) {
-    int e = errno;
-    fclose(f);
-    free(buf);
-    return cs_fail(diag, CS_E_IO, "%s: cannot read: %s", pb, strerror_r(e, eb, sizeof eb));
-  }
-  fclose(f);
   cs_status st = cs_config_parse(buf, len, path, out, n, diag);
   free(buf);
   return st;

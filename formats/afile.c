@@ -332,3 +332,39 @@ fail:
   f->state = AF_FAILED;
   return FMT_E_IO;
 }
+
+/*
+** fmt_read_file: the whole of a (text) file, as the config, sweep-file and
+** results readers need it.  The buffer doubles from 16 KiB until the file
+** ends, and a file past max_bytes is refused before more is read.
+*/
+fmt_status fmt_read_file(const char *path, size_t max_bytes, char **buf, size_t *len,
+                         fmt_error *err) {
+  *buf = NULL;
+  *len = 0;
+  FILE *f = fopen(path, "rb");
+  if (!f) return fmt_seterr(err, FMT_E_IO, -1, -1, "open");
+  size_t cap = 1 << 14, n = 0, k;
+  char *b = malloc(cap + 1);
+  fmt_status st = b ? FMT_OK : fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
+  while (!st && (k = fread(b + n, 1, cap - n, f)) > 0) {
+    n += k;
+    if (n > max_bytes) {
+      st = fmt_seterr(err, FMT_E_LIMIT, -1, -1, "file size");
+      break;
+    }
+    if (n == cap) {
+      char *nb = realloc(b, 2 * cap + 1);
+      if (!nb) { st = fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); break; }
+      b = nb;
+      cap *= 2;
+    }
+  }
+  if (!st && ferror(f)) st = fmt_seterr(err, FMT_E_IO, -1, -1, "read");
+  fclose(f);
+  if (st) { free(b); return st; }
+  b[n] = 0;
+  *buf = b;
+  *len = n;
+  return FMT_OK;
+}

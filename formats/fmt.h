@@ -13,10 +13,11 @@
 **      the root is 1 and the child of p in octant o is (p << 3) | o, with
 **      o = x | y << 1 | z << 2.  The depth of a code is given by its leading
 **      one bit.  See formats/morton.md.
-**   3. Atomic output files.  Output is written to a temporary file in the
+**   3. Files.  Atomic output: output is written to a temporary file in the
 **      destination directory and renamed over the destination on commit, so
 **      a crash (even kill -9) leaves either the old file or the whole new
-**      one, never a partial one.
+**      one, never a partial one.  And the one whole-file reader that the
+**      text formats (configs, sweep files, results) share.
 **   4. The node-access trace (formats/trace_container.md for the container
 **      layer, formats/trace_records.md for the record layer): the header
 **      struct, the streaming writer and the validating reader.
@@ -128,6 +129,13 @@ FILE *fmt_afile_stream(fmt_afile *f);
 fmt_status fmt_afile_commit(fmt_afile *f, fmt_error *err);
 /* Close; if not committed, the temporary file is removed. */
 void fmt_afile_free(fmt_afile *f);
+
+/* Read a whole file into a malloc'd buffer with a NUL after its *len
+** bytes (for text readers: configs, sweep files, results).  Fails with
+** FMT_E_IO (errno kept in err), FMT_E_NOMEM, or FMT_E_LIMIT when the file
+** holds more than max_bytes. */
+fmt_status fmt_read_file(const char *path, size_t max_bytes, char **buf, size_t *len,
+                         fmt_error *err);
 
 /* ------------------------------------------------------------------------ */
 /* 4. Node-access traces                                                    */

@@ -91,28 +91,16 @@ static int column_of(const char *name) {
   }
 }
 
-/* Read the whole file; NULL (with errno) if it cannot be read. */
+/* Read the whole file; NULL (with errno) if it cannot be read.  Results
+** files have no size limit but memory. */
 static char *slurp(const char *path, size_t *len) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  size_t cap = 1 << 16, n = 0;
-  char *buf = malloc(cap + 1);
-  size_t got;
-  while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
-    n += got;
-    if (n == cap) {
-      char *p = realloc(buf, 2 * cap + 1);
-      if (!p) { free(buf); buf = NULL; break; }
-      buf = p;
-      cap *= 2;
-    }
-  }
-  int bad = ferror(f);
-  fclose(f);
-  if (!buf || bad) { free(buf); errno = bad ? EIO : ENOMEM; return NULL; }
-  buf[n] = 0;
-  *len = n;
-  return buf;
+  char *buf;
+  fmt_error fe;
+  memset(&fe, 0, sizeof fe);
+  fmt_status st = fmt_read_file(path, SIZE_MAX, &buf, len, &fe);
+  if (st == FMT_OK) return buf;
+  errno = st == FMT_E_IO ? fe.sys_errno : ENOMEM;
+  return NULL;
 }
 
 /* A line's point key and its point_rows; 0 if the line is malformed. */

@@ -49,7 +49,9 @@
 #include <yaml.h>
 
 #include "cs.h"
+#include "fmt.h"
 #include "sw.h"
+#include "sw_internal.h"
 
 /* Deepest nesting of lists and mappings a sweep file may have.  Default
 ** 16: the format nests 5 deep (root, trace, camera list, camera, eye), so
@@ -155,19 +157,6 @@ typedef struct rd {
   yaml_document_t doc;           /* the loaded document */
 } rd;
 
-static sw_status fail(sw_diag *diag, sw_status st, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static sw_status fail(sw_diag *diag, sw_status st, const char *fmt, ...) {
-  if (diag) {
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(diag->msg, sizeof diag->msg, fmt, ap);
-    va_end(ap);
-    diag->status = st;
-  }
-  return st;
-}
-
 /* An error at `line` of the file: "FILE:LINE: message". */
 static sw_status perr(rd *r, size_t line, sw_status st, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
@@ -177,7 +166,7 @@ static sw_status perr(rd *r, size_t line, sw_status st, const char *fmt, ...) {
   va_start(ap, fmt);
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
-  return fail(r->diag, st, "%s:%zu: %s", r->file, line, msg);
+  return sw_fail(r->diag, st, "%s:%zu: %s", r->file, line, msg);
 }
 
 /* Read the n bytes at s as decimal digits, then (when `suffix`) an
@@ -1439,24 +1428,24 @@ sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec 
 
   /* 1. */
   if (out) *out = NULL;
-  if (!out || (!text && len)) return fail(diag, SW_E_ARG, "no text or output given");
+  if (!out || (!text && len)) return sw_fail(diag, SW_E_ARG, "no text or output given");
   if (!text) text = "";
   if (!name) name = "<sweep>";
   memset(&r, 0, sizeof r);
   r.diag = diag;
   clean(r.file, name, FILE_MAX);
   if (strlen(name) >= sizeof s->path)
-    return fail(diag, SW_E_ARG, "%s: file name longer than %zu bytes", r.file,
+    return sw_fail(diag, SW_E_ARG, "%s: file name longer than %zu bytes", r.file,
                 sizeof s->path - 1);
   if (len > SW_SPEC_MAX_BYTES)
-    return fail(diag, SW_E_VALUE, "%s: larger than the %zu MiB a sweep file may be", r.file,
+    return sw_fail(diag, SW_E_VALUE, "%s: larger than the %zu MiB a sweep file may be", r.file,
                 SW_SPEC_MAX_BYTES >> 20);
 
   /* 2. */
   if ((st = check_events(&r, text, len)) != SW_OK) return st;
 
   /* 3. */
-  if (!yaml_parser_initialize(&ps)) return fail(diag, SW_E_NOMEM, "%s: out of memory", r.file);
+  if (!yaml_parser_initialize(&ps)) return sw_fail(diag, SW_E_NOMEM, "%s: out of memory", r.file);
   yaml_parser_set_input_string(&ps, (const unsigned char *)text, len);
   if (!yaml_parser_load(&ps, &r.doc)) {
     st = yaml_error(&r, &ps, text, len);
@@ -1477,7 +1466,7 @@ sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec 
   /* 4. */
   s = calloc(1, sizeof *s);
   if (!s) {
-    st = fail(diag, SW_E_NOMEM, "%s: out of memory", r.file);
+    st = sw_fail(diag, SW_E_NOMEM, "%s: out of memory", r.file);
     goto done;
   }
   snprintf(s->path, sizeof s->path, "%s", name);
@@ -1497,43 +1486,22 @@ done:
 sw_status sw_spec_load(const char *path, sw_spec **out, sw_diag *diag) {
   char eb[128], pb[FILE_MAX + 4];
   if (out) *out = NULL;
-  if (!path || !out) return fail(diag, SW_E_ARG, "no path or output given");
+  if (!path || !out) return sw_fail(diag, SW_E_ARG, "no path or output given");
   clean(pb, path, FILE_MAX);
-  FILE *f = fopen(path, "rb");
-  if (!f)
-    return fail(diag, SW_E_IO, "%s: cannot open: %s", pb, strerror_r(errno, eb, sizeof eb));
-  size_t cap = 1 << 12, len = 0, k;
-  char *buf = malloc(cap);
-  if (!buf) {
-    fclose(f);
-    return fail(diag, SW_E_NOMEM, "%s: out of memory", pb);
+  char *buf;
+  size_t len;
+  fmt_error fe;
+  memset(&fe, 0, sizeof fe);
+  switch (fmt_read_file(path, SW_SPEC_MAX_BYTES, &buf, &len, &fe)) {
+  case FMT_OK: break;
+  case FMT_E_NOMEM: return sw_fail(diag, SW_E_NOMEM, "%s: out of memory", pb);
+  case FMT_E_LIMIT:
+    return sw_fail(diag, SW_E_VALUE, "%s: larger than the %zu MiB a sweep file may be", pb,
+                   (size_t)SW_SPEC_MAX_BYTES >> 20);
+  default:
+    return sw_fail(diag, SW_E_IO, "%s: cannot %s: %s", pb, fe.what,
+                   strerror_r(fe.sys_errno, eb, sizeof eb));
   }
-  while ((k = fread(buf + len, 1, cap - len, f)) > 0) {
-    len += k;
-    if (len > SW_SPEC_MAX_BYTES) {
-      fclose(f);
-      free(buf);
-      return fail(diag, SW_E_VALUE, "%s: larger than the %zu MiB a sweep file may be", pb,
-                  SW_SPEC_MAX_BYTES >> 20);
-    }
-    if (len == cap) {
-      char *nb = realloc(buf, cap * 2);
-      if (!nb) {
-        fclose(f);
-        free(buf);
-        return fail(diag, SW_E_NOMEM, "%s: out of memory", pb);
-      }
-      buf = nb;
-      cap *= 2;
-    }
-  }
-  if (ferror(f)) {
-    int e = errno;
-    fclose(f);
-    free(buf);
-    return fail(diag, SW_E_IO, "%s: cannot read: %s", pb, strerror_r(e, eb, sizeof eb));
-  }
-  fclose(f);
   sw_status st = sw_spec_parse(buf, len, path, out, diag);
   free(buf);
   return st;

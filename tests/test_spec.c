@@ -741,6 +741,7 @@ static void random_spec(int dup) {
     }
     for (int k = 0; k < nf; k++) {
       int f = order[k], idx = base + f;
+      if (idx < 0 || idx >= (int)(sizeof nl / sizeof nl[0])) continue; /* (for gcc's bounds warning) */
       const char *key = sec ? sw_cache_factor_name(f) : sw_trace_factor_name(f);
       int present = (!sec && f == SW_T_SCENE) || idx == dupf || t_randn(3) != 0;
       if (!present) continue;
