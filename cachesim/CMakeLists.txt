@@ -23,7 +23,7 @@ add_library(octrace_cs STATIC
 target_include_directories(octrace_cs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octrace_cs
   PUBLIC octrace_fmt octrace_options Threads::Threads
-  PRIVATE octrace_warnings PkgConfig::YAML m)
+  PRIVATE octrace_warnings octrace_txt PkgConfig::YAML m)
 
 # The replay loops are the hot path of every sweep: -O3 for the policy
 # files and the runner (not in Debug builds).

@@ -18,14 +18,17 @@
 **
 **   1. Levels: defaults, geometry checks, sets.
 **   2. Configs: init, effective level of a depth, whole-config check, size.
-**   3. Scalar readers: integers with k/M suffixes, names, depth ranges, and
-**      the message helpers (every message is one line; values quoted in a
-**      message are cut short and stripped of control bytes).
+**   3. Scalar readers: depth ranges, names, and the message helpers
+**      (every message is one line; values quoted in a message are cut
+**      short and stripped of control bytes).  The text-level pieces
+**      (integers with k/M suffixes, quoting, the range syntax) are
+**      formats/text/txt.h's, shared with the sweep file reader.
 **   4. The level builder: one key=value at a time, then a final check.
 **   5. Presets.
 **   6. The compact `--level` form.
-**   7. Config files: a check of nesting and anchors on libyaml's event
-**      stream, then libyaml's document loader, then the walk of its tree.
+**   7. Config files: txt_yaml_load (a check of nesting and anchors on
+**      libyaml's event stream, then libyaml's document loader), then the
+**      walk of its tree.  txt_ errors become cs_status here.
 **
 ** Strictness.  Every reader rejects what it does not understand: an unknown
 ** key, a key given twice, a depth given twice, a value that is not of the
@@ -48,6 +51,7 @@
 #include <yaml.h>
 
 #include "cs_internal.h"
+#include "txt.h"
 
 /* Deepest nesting of collections a config file may have.  Default 16: the
 ** format nests 5 deep (root, configs list, config, levels, level), so a
@@ -231,27 +235,8 @@ double cs_config_bytes(const cs_config *c, unsigned depth) {
 /* 3. Scalar readers and messages                                           */
 /* ------------------------------------------------------------------------ */
 
-/* Longest piece of user text quoted in a message, in bytes.  Default 40:
-** enough to recognize a value, short enough that a message naming two
-** values and a path stays within cs_diag's 320 bytes. */
-#define QUOTE_MAX 40
-
-/* Copy at most `max` bytes of s into dst (which holds max + 4 bytes),
-** control bytes replaced by '?', "..." appended when s was longer. */
-static const char *clean(char *dst, const char *s, size_t max) {
-  size_t i = 0;
-  for (; s[i] && i < max; i++) {
-    unsigned char ch = (unsigned char)s[i];
-    dst[i] = (ch < 0x20 || ch == 0x7f) ? '?' : (char)ch;
-  }
-  if (s[i]) { memcpy(dst + i, "...", 3); i += 3; }
-  dst[i] = 0;
-  return dst;
-}
-
-/* A quoting buffer; a message that quotes two values uses two. */
-typedef struct qbuf { char text[QUOTE_MAX + 4]; } qbuf;
-#define Q(b, str) clean((b).text, (str), QUOTE_MAX)
+/* Quoting of user text in messages (TXT_Q, at most TXT_QUOTE_MAX bytes)
+** is txt.h's. */
 
 /* Where messages go: the file name for "FILE:LINE: " prefixes (none for
 ** the compact form and presets, which have no lines), and the caller's
@@ -274,50 +259,13 @@ static cs_status perr(const pctx *p, size_t line, cs_status st, const char *fmt,
   return cs_fail(p->diag, st, "%s", msg);
 }
 
-/* Read the n bytes at s as decimal digits, then (when `suffix`) an
-** optional k or K (x 1024) or M (x 1048576).  Returns 0 if they are not
-** of that form, 2 if they are but the value does not fit in 64 bits, else
-** 1 with *v set. */
-static int read_uint_n(const char *s, size_t n, int suffix, uint64_t *v) {
-  const char *p = s, *e = s + n;
-  uint64_t x = 0, mul = 1;
-  int ovf = 0;
-  if (p == e || *p < '0' || *p > '9') return 0;
-  for (; p < e && *p >= '0' && *p <= '9'; p++) {
-    unsigned dg = (unsigned)(*p - '0');
-    if (x > (UINT64_MAX - dg) / 10) ovf = 1;
-    else x = x * 10 + dg;
-  }
-  if (suffix && p < e && (*p == 'k' || *p == 'K')) { mul = 1024; p++; }
-  else if (suffix && p < e && *p == 'M') { mul = 1048576; p++; }
-  if (p != e) return 0;
-  if (ovf || x > UINT64_MAX / mul) return 2;
-  *v = x * mul;
-  return 1;
-}
-static int read_uint(const char *s, int suffix, uint64_t *v) {
-  return read_uint_n(s, strlen(s), suffix, v);
-}
-
 /* A config name: 1..CS_NAME_MAX bytes of [A-Za-z0-9_.:+-]. */
-static int name_ok(const char *s) {
-  size_t n = strlen(s);
-  if (n < 1 || n > CS_NAME_MAX) return 0;
-  for (size_t i = 0; i < n; i++) {
-    unsigned char ch = (unsigned char)s[i];
-    if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-          ch == '_' || ch == '.' || ch == ':' || ch == '+' || ch == '-'))
-      return 0;
-  }
-  return 1;
-}
-
 static cs_status check_name(const pctx *p, size_t line, const char *s) {
-  qbuf q;
-  if (!name_ok(s))
+  txt_qbuf q;
+  if (!txt_name_ok(s, CS_NAME_MAX))
     return perr(p, line, CS_E_VALUE,
                 "config name '%s' is not 1..%d characters of A-Z a-z 0-9 _ . : + -",
-                Q(q, s), CS_NAME_MAX);
+                TXT_Q(q, s), CS_NAME_MAX);
   return CS_OK;
 }
 
@@ -326,40 +274,27 @@ static cs_status check_name(const pctx *p, size_t line, const char *s) {
 ** or a range with E < D: CS_E_VALUE. */
 static cs_status read_range(const pctx *p, size_t line, const char *s, unsigned *lo,
                             unsigned *hi) {
-  qbuf q;
-  const char *dash = strchr(s, '-');
-  size_t n = dash ? (size_t)(dash - s) : strlen(s);
-  uint64_t a = 0, b = 0;
-  int ra = read_uint_n(s, n, 0, &a);
-  int rb = dash ? read_uint(dash + 1, 0, &b) : ra;
-  if (!dash) b = a;
-  if (!ra || !rb) return perr(p, line, CS_E_KEY, "'%s' is not a depth D or a range D-E", Q(q, s));
-  if (ra == 2 || a >= CS_MAX_LEVELS || rb == 2 || b >= CS_MAX_LEVELS) {
-    char buf[QUOTE_MAX + 1];
-    const char *bad = ra == 2 || a >= CS_MAX_LEVELS ? s : dash + 1;
-    size_t bn = bad == s ? n : strlen(bad);
-    if (bn > QUOTE_MAX) bn = QUOTE_MAX;
+  txt_qbuf q;
+  const char *bad = s;
+  size_t bn = 0;
+  switch (txt_read_range(s, CS_MAX_LEVELS, lo, hi, &bad, &bn)) {
+  case TXT_RANGE_OK:
+    return CS_OK;
+  case TXT_RANGE_FORM:
+    return perr(p, line, CS_E_KEY, "'%s' is not a depth D or a range D-E", TXT_Q(q, s));
+  case TXT_RANGE_BIG: {
+    char buf[TXT_QUOTE_MAX + 1];
+    if (bn > TXT_QUOTE_MAX) bn = TXT_QUOTE_MAX;
     memcpy(buf, bad, bn);
     buf[bn] = 0;
     return perr(p, line, CS_E_VALUE, "depth %s%s not in 0..%d", buf,
-                bn == QUOTE_MAX ? "..." : "", CS_MAX_LEVELS - 1);
+                bn == TXT_QUOTE_MAX ? "..." : "", CS_MAX_LEVELS - 1);
   }
-  if (b < a)
-    return perr(p, line, CS_E_VALUE, "range '%s' is empty (write the low depth first)", Q(q, s));
-  *lo = (unsigned)a;
-  *hi = (unsigned)b;
-  return CS_OK;
-}
-
-/* Append the registered policy names, comma separated, to buf. */
-static void policy_names(char *buf, size_t cap) {
-  size_t n = 0;
-  buf[0] = 0;
-  for (size_t i = 0; cs_policy_at(i) && n + 1 < cap; i++) {
-    int k = snprintf(buf + n, cap - n, "%s%s", i ? ", " : "", cs_policy_name(cs_policy_at(i)));
-    if (k < 0) break;
-    n += (size_t)k;
+  case TXT_RANGE_BACKWARD:
+    break;
   }
+  return perr(p, line, CS_E_VALUE, "range '%s' is empty (write the low depth first)",
+              TXT_Q(q, s));
 }
 
 /* ------------------------------------------------------------------------ */
@@ -401,13 +336,13 @@ static void lvb_init(lvb *b) {
 **      geometry check of lvb_finish, so they fail with CS_E_GEOMETRY. */
 static cs_status lvb_key(const pctx *p, lvb *b, const char *key, size_t kline, const char *val,
                          size_t vline) {
-  qbuf qk, qv;
+  txt_qbuf qk, qv;
   uint64_t v = 0;
   int r, k;
   /* 1. */
   for (k = 0; k < K_COUNT && strcmp(key, level_keys[k]); k++) {}
   if (k == K_COUNT)
-    return perr(p, kline, CS_E_KEY, "unknown key '%s' (known: " LEVEL_KEY_LIST ")", Q(qk, key));
+    return perr(p, kline, CS_E_KEY, "unknown key '%s' (known: " LEVEL_KEY_LIST ")", TXT_Q(qk, key));
   if (b->seen & (1u << k)) {
     if (p->has_file)
       return perr(p, kline, CS_E_KEY, "key '%s' given twice (first on line %zu)", key, b->line[k]);
@@ -422,18 +357,20 @@ static cs_status lvb_key(const pctx *p, lvb *b, const char *key, size_t kline, c
     if (!strcmp(val, "cache")) b->l.kind = CS_KIND_CACHE;
     else if (!strcmp(val, "bypass")) b->l.kind = CS_KIND_BYPASS;
     else if (!strcmp(val, "infinite")) b->l.kind = CS_KIND_INFINITE;
-    else return perr(p, vline, CS_E_VALUE, "kind '%s' is not cache, bypass or infinite", Q(qv, val));
+    else
+      return perr(p, vline, CS_E_VALUE, "kind '%s' is not cache, bypass or infinite",
+                  TXT_Q(qv, val));
     return CS_OK;
   case K_LINES:
-    if (!(r = read_uint(val, 1, &v)))
+    if (!(r = txt_read_uint(val, 1, &v)))
       return perr(p, vline, CS_E_VALUE, "lines '%s' is not an integer (suffixes k, M allowed)",
-                  Q(qv, val));
+                  TXT_Q(qv, val));
     b->l.lines = r == 2 ? UINT64_MAX : v;
     return CS_OK;
   case K_WAYS:
     if (!strcmp(val, "full")) { b->l.ways = 0; return CS_OK; }
-    if (!(r = read_uint(val, 1, &v)))
-      return perr(p, vline, CS_E_VALUE, "ways '%s' is not an integer or 'full'", Q(qv, val));
+    if (!(r = txt_read_uint(val, 1, &v)))
+      return perr(p, vline, CS_E_VALUE, "ways '%s' is not an integer or 'full'", TXT_Q(qv, val));
     if (r == 1 && v == 0)
       return perr(p, vline, CS_E_VALUE, "ways 0: write 'full' for a fully associative cache");
     b->l.ways = r == 2 ? UINT64_MAX : v;
@@ -442,35 +379,36 @@ static cs_status lvb_key(const pctx *p, lvb *b, const char *key, size_t kline, c
     const cs_policy_ops *ops = cs_policy_find(val);
     if (!ops) {
       char known[200];
-      policy_names(known, sizeof known);
-      return perr(p, vline, CS_E_POLICY, "unknown policy '%s' (known: %s)", Q(qv, val), known);
+      cs_policy_names(known, sizeof known);
+      return perr(p, vline, CS_E_POLICY, "unknown policy '%s' (known: %s)", TXT_Q(qv, val), known);
     }
     b->l.policy = ops;
     return CS_OK;
   }
   case K_LINE_NODES:
-    if (read_uint(val, 0, &v) != 1 || (v != 1 && v != 8))
-      return perr(p, vline, CS_E_VALUE, "line_nodes '%s' is not 1 or 8", Q(qv, val));
+    if (txt_read_uint(val, 0, &v) != 1 || (v != 1 && v != 8))
+      return perr(p, vline, CS_E_VALUE, "line_nodes '%s' is not 1 or 8", TXT_Q(qv, val));
     b->l.line_nodes = (uint32_t)v;
     return CS_OK;
   case K_INDEX:
     if (!strcmp(val, "low")) b->l.index = CS_INDEX_LOW;
     else if (!strcmp(val, "xor")) b->l.index = CS_INDEX_XOR;
-    else return perr(p, vline, CS_E_VALUE, "index '%s' is not low or xor", Q(qv, val));
+    else return perr(p, vline, CS_E_VALUE, "index '%s' is not low or xor", TXT_Q(qv, val));
     return CS_OK;
   case K_TAG_BITS:
-    if (read_uint(val, 0, &v) != 1 || v > 64)
-      return perr(p, vline, CS_E_VALUE, "tag_bits '%s' is not an integer in 0..64", Q(qv, val));
+    if (txt_read_uint(val, 0, &v) != 1 || v > 64)
+      return perr(p, vline, CS_E_VALUE, "tag_bits '%s' is not an integer in 0..64", TXT_Q(qv, val));
     b->l.tag_bits = (uint32_t)v;
     return CS_OK;
   case K_DATA_BITS:
-    if (read_uint(val, 0, &v) != 1 || v < 1 || v > 4096)
-      return perr(p, vline, CS_E_VALUE, "data_bits '%s' is not an integer in 1..4096", Q(qv, val));
+    if (txt_read_uint(val, 0, &v) != 1 || v < 1 || v > 4096)
+      return perr(p, vline, CS_E_VALUE, "data_bits '%s' is not an integer in 1..4096",
+                  TXT_Q(qv, val));
     b->l.data_bits = (uint32_t)v;
     return CS_OK;
   case K_SEED:
-    if ((r = read_uint(val, 0, &v)) != 1)
-      return perr(p, vline, CS_E_VALUE, "seed '%s' is not an integer in 0..2^64-1", Q(qv, val));
+    if ((r = txt_read_uint(val, 0, &v)) != 1)
+      return perr(p, vline, CS_E_VALUE, "seed '%s' is not an integer in 0..2^64-1", TXT_Q(qv, val));
     b->l.seed = v;
     return CS_OK;
   }
@@ -506,13 +444,13 @@ static cs_status lvb_finish(const pctx *p, lvb *b, size_t line, const char *what
 /* A level written as one word: bypass or infinite. */
 static cs_status level_word(const pctx *p, size_t line, const char *what, const char *w,
                             cs_level_cfg *out) {
-  qbuf q;
+  txt_qbuf q;
   cs_level_default(out);
   if (!strcmp(w, "bypass")) out->kind = CS_KIND_BYPASS;
   else if (!strcmp(w, "infinite")) out->kind = CS_KIND_INFINITE;
   else
     return perr(p, line, CS_E_VALUE, "%s: '%s' is not bypass, infinite or a list of keys", what,
-                Q(q, w));
+                TXT_Q(q, w));
   return CS_OK;
 }
 
@@ -526,7 +464,7 @@ static cs_status level_word(const pctx *p, size_t line, const char *what, const 
 static const uint64_t thesis_lines[4] = {1, 8, 64, 512};
 
 static cs_status preset(const pctx *p, size_t line, const char *text, cs_config *c) {
-  qbuf q;
+  txt_qbuf q;
   cs_config t;
   uint64_t L = 0;
   if (!text) return perr(p, line, CS_E_ARG, "no preset given");
@@ -535,12 +473,12 @@ static cs_status preset(const pctx *p, size_t line, const char *text, cs_config 
     cs_level_default(&t.deflt);
     t.deflt.kind = CS_KIND_BYPASS;
   } else if (!strncmp(text, "thesis:", 7)) {
-    if (read_uint(text + 7, 1, &L) != 1 || L < 1 || L > CS_MAX_LINES)
+    if (txt_read_uint(text + 7, 1, &L) != 1 || L < 1 || L > CS_MAX_LINES)
       return perr(p, line, CS_E_VALUE,
                   "preset '%s': L must be an integer in 1..%llu (suffixes k, M allowed)",
-                  Q(q, text), (unsigned long long)CS_MAX_LINES);
+                  TXT_Q(q, text), (unsigned long long)CS_MAX_LINES);
     if (strlen(text) > CS_NAME_MAX)
-      return perr(p, line, CS_E_VALUE, "preset '%s' longer than %d characters", Q(q, text),
+      return perr(p, line, CS_E_VALUE, "preset '%s' longer than %d characters", TXT_Q(q, text),
                   CS_NAME_MAX);
     cs_config_init(&t, text);
     for (int d = 0; d < 4; d++) {
@@ -550,7 +488,8 @@ static cs_status preset(const pctx *p, size_t line, const char *text, cs_config 
     cs_level_default(&t.deflt);
     t.deflt.lines = L;
   } else {
-    return perr(p, line, CS_E_VALUE, "unknown preset '%s' (known: naive, thesis:L)", Q(q, text));
+    return perr(p, line, CS_E_VALUE, "unknown preset '%s' (known: naive, thesis:L)",
+                TXT_Q(q, text));
   }
   *c = t;
   return CS_OK;
@@ -584,7 +523,7 @@ static int has_depths(const cs_config *c) {
 **   4. store the level; c is untouched when any step fails. */
 cs_status cs_level_apply(cs_config *c, const char *spec, cs_diag *diag) {
   pctx p = {.diag = diag};
-  qbuf q;
+  txt_qbuf q;
   cs_status st = CS_OK;
   cs_level_cfg l;
   unsigned lo = 0, hi = 0;
@@ -598,7 +537,7 @@ cs_status cs_level_apply(cs_config *c, const char *spec, cs_diag *diag) {
   char *colon = strchr(s, ':');
   if (!colon) {
     st = perr(&p, 0, CS_E_SYNTAX, "'%s' is not TARGET:SPEC, as in 4-9:lines=4096,ways=8",
-              Q(q, spec));
+              TXT_Q(q, spec));
     goto done;
   }
   *colon = 0;
@@ -636,7 +575,7 @@ cs_status cs_level_apply(cs_config *c, const char *spec, cs_diag *diag) {
         goto done;
       }
       if (!eq) {
-        st = perr(&p, 0, CS_E_SYNTAX, "%s: '%s' is not key=value", what, Q(q, kv));
+        st = perr(&p, 0, CS_E_SYNTAX, "%s: '%s' is not key=value", what, TXT_Q(q, kv));
         goto done;
       }
       *eq = 0;
@@ -648,12 +587,12 @@ cs_status cs_level_apply(cs_config *c, const char *spec, cs_diag *diag) {
   /* 3. */
   if (target == T_UNIFIED && has_depths(c)) {
     st = perr(&p, 0, CS_E_KEY, "unified: config '%s' has per-depth levels, which a unified "
-              "cache excludes", Q(q, c->name));
+              "cache excludes", TXT_Q(q, c->name));
     goto done;
   }
   if ((target == T_RANGE || target == T_DEFAULT) && c->unified) {
     st = perr(&p, 0, CS_E_KEY, "%s: config '%s' is unified, which excludes per-depth levels",
-              what, Q(q, c->name));
+              what, TXT_Q(q, c->name));
     goto done;
   }
 
@@ -689,32 +628,34 @@ typedef struct yp {
   yaml_document_t doc;           /* the loaded document */
 } yp;
 
-static size_t node_line(const yaml_node_t *n) { return n->start_mark.line + 1; }
+/* A txt_ error as a cs_status: NOMEM, VALUE (a NUL byte) and LIMIT (anchors)
+** keep their class, all else (a list or mapping where a single value
+** belongs included) is CS_E_SYNTAX; the message gets the "FILE:LINE: "
+** prefix, or "FILE: " for line 0.  TXT_OK is CS_OK. */
+static cs_status from_txt(const pctx *p, txt_status ts, const txt_err *e) {
+  if (ts == TXT_OK) return CS_OK;
+  cs_status st = ts == TXT_E_NOMEM   ? CS_E_NOMEM
+                 : ts == TXT_E_VALUE ? CS_E_VALUE
+                 : ts == TXT_E_LIMIT ? CS_E_LIMIT
+                                     : CS_E_SYNTAX;
+  if (!e->line) return cs_fail(p->diag, st, "%s: %s", p->file, e->msg);
+  return perr(p, e->line, st, "%s", e->msg);
+}
 
-/* The text of scalar n, or an error naming `what`. */
+/* The text of scalar n, or an error naming `what` (txt_scalar). */
 static cs_status scalar(yp *y, const yaml_node_t *n, const char *what, const char **out) {
-  *out = "";
-  if (n->type != YAML_SCALAR_NODE)
-    return perr(&y->p, node_line(n), CS_E_SYNTAX, "%s: expected a single value, found a %s", what,
-                n->type == YAML_MAPPING_NODE ? "mapping" : "list");
-  const char *s = (const char *)n->data.scalar.value;
-  if (strlen(s) != n->data.scalar.length)
-    return perr(&y->p, node_line(n), CS_E_VALUE, "%s: value holds a NUL byte", what);
-  *out = s;
-  return CS_OK;
+  txt_err e;
+  return from_txt(&y->p, txt_scalar(n, what, out, &e), &e);
 }
 
 /* The pairs of mapping n as [*first, *end). */
 #define PAIRS(n) (n)->data.mapping.pairs.start, (n)->data.mapping.pairs.top
 
-/* The key of a pair, which must be a scalar. */
+/* The key of a pair, which must be a scalar (txt_pair_key). */
 static cs_status pair_key(yp *y, const yaml_node_pair_t *pr, const yaml_node_t **kn,
                           const yaml_node_t **vn, const char **key) {
-  *key = "";
-  *kn = yaml_document_get_node(&y->doc, pr->key);
-  *vn = yaml_document_get_node(&y->doc, pr->value);
-  if (!*kn || !*vn) return perr(&y->p, 0, CS_E_SYNTAX, "broken mapping");
-  return scalar(y, *kn, "key", key);
+  txt_err e;
+  return from_txt(&y->p, txt_pair_key(&y->doc, pr, kn, vn, key, &e), &e);
 }
 
 /* Read a level value: bypass, infinite, or a mapping of level keys. */
@@ -724,10 +665,10 @@ static cs_status level_node(yp *y, const yaml_node_t *n, size_t line, const char
   const char *w;
   if (n->type == YAML_SCALAR_NODE) {
     if ((st = scalar(y, n, what, &w)) != CS_OK) return st;
-    return level_word(&y->p, node_line(n), what, w, out);
+    return level_word(&y->p, txt_node_line(n), what, w, out);
   }
   if (n->type != YAML_MAPPING_NODE)
-    return perr(&y->p, node_line(n), CS_E_SYNTAX,
+    return perr(&y->p, txt_node_line(n), CS_E_SYNTAX,
                 "%s: expected bypass, infinite or a mapping of keys, found a list", what);
   lvb b;
   lvb_init(&b);
@@ -737,7 +678,8 @@ static cs_status level_node(yp *y, const yaml_node_t *n, size_t line, const char
     const char *key, *val;
     if ((st = pair_key(y, pr, &kn, &vn, &key)) != CS_OK) return st;
     if ((st = scalar(y, vn, key, &val)) != CS_OK) return st;
-    if ((st = lvb_key(&y->p, &b, key, node_line(kn), val, node_line(vn))) != CS_OK) return st;
+    if ((st = lvb_key(&y->p, &b, key, txt_node_line(kn), val, txt_node_line(vn))) != CS_OK)
+      return st;
   }
   return lvb_finish(&y->p, &b, line, what, out);
 }
@@ -763,7 +705,7 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
   const yaml_node_t *kn[C_COUNT] = {0}, *vn[C_COUNT] = {0};
   const char *name, *text;
   cs_status st;
-  qbuf q;
+  txt_qbuf q;
   int any = 0;
 
   /* 1. */
@@ -775,26 +717,26 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
     if ((st = pair_key(y, pr, &k, &v, &key)) != CS_OK) return st;
     for (i = 0; i < C_COUNT && strcmp(key, config_keys[i]); i++) {}
     if (i == C_COUNT)
-      return perr(&y->p, node_line(k), CS_E_KEY, "unknown key '%s' in a config (known: "
-                  CONFIG_KEY_LIST ")", Q(q, key));
+      return perr(&y->p, txt_node_line(k), CS_E_KEY, "unknown key '%s' in a config (known: "
+                  CONFIG_KEY_LIST ")", TXT_Q(q, key));
     if (kn[i])
-      return perr(&y->p, node_line(k), CS_E_KEY, "key '%s' given twice (first on line %zu)", key,
-                  node_line(kn[i]));
+      return perr(&y->p, txt_node_line(k), CS_E_KEY, "key '%s' given twice (first on line %zu)",
+                  key, txt_node_line(kn[i]));
     kn[i] = k;
     vn[i] = v;
   }
 
   /* 2. */
   if (!vn[C_NAME])
-    return perr(&y->p, node_line(n), CS_E_KEY, "config has no name (key 'name')");
+    return perr(&y->p, txt_node_line(n), CS_E_KEY, "config has no name (key 'name')");
   if ((st = scalar(y, vn[C_NAME], "name", &name)) != CS_OK) return st;
-  if ((st = check_name(&y->p, node_line(vn[C_NAME]), name)) != CS_OK) return st;
-  *name_line = node_line(vn[C_NAME]);
+  if ((st = check_name(&y->p, txt_node_line(vn[C_NAME]), name)) != CS_OK) return st;
+  *name_line = txt_node_line(vn[C_NAME]);
 
   /* 3. */
   if (vn[C_PRESET]) {
     if ((st = scalar(y, vn[C_PRESET], "preset", &text)) != CS_OK) return st;
-    if ((st = preset(&y->p, node_line(vn[C_PRESET]), text, c)) != CS_OK) return st;
+    if ((st = preset(&y->p, txt_node_line(vn[C_PRESET]), text, c)) != CS_OK) return st;
     any = 1;
   } else {
     cs_config_init(c, NULL);
@@ -802,7 +744,7 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
 
   /* 4. */
   if (vn[C_DEFAULT]) {
-    if ((st = level_node(y, vn[C_DEFAULT], node_line(kn[C_DEFAULT]), "default", &c->deflt)) !=
+    if ((st = level_node(y, vn[C_DEFAULT], txt_node_line(kn[C_DEFAULT]), "default", &c->deflt)) !=
         CS_OK)
       return st;
     any = 1;
@@ -813,7 +755,7 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
     const yaml_node_t *m = vn[C_LEVELS];
     size_t first[CS_MAX_LEVELS] = {0};   /* line where each depth was given */
     if (m->type != YAML_MAPPING_NODE)
-      return perr(&y->p, node_line(m), CS_E_SYNTAX,
+      return perr(&y->p, txt_node_line(m), CS_E_SYNTAX,
                   "levels: expected a mapping from depths to caches, as in 4-9: {lines: 4096}");
     for (pr = m->data.mapping.pairs.start, end = m->data.mapping.pairs.top; pr < end; pr++) {
       const yaml_node_t *k, *v;
@@ -822,15 +764,15 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
       char what[48];
       cs_level_cfg l;
       if ((st = pair_key(y, pr, &k, &v, &key)) != CS_OK) return st;
-      if ((st = read_range(&y->p, node_line(k), key, &lo, &hi)) != CS_OK) return st;
+      if ((st = read_range(&y->p, txt_node_line(k), key, &lo, &hi)) != CS_OK) return st;
       for (unsigned d = lo; d <= hi; d++)
         if (first[d])
-          return perr(&y->p, node_line(k), CS_E_KEY, "depth %u given twice (first on line %zu)",
+          return perr(&y->p, txt_node_line(k), CS_E_KEY, "depth %u given twice (first on line %zu)",
                       d, first[d]);
-      for (unsigned d = lo; d <= hi; d++) first[d] = node_line(k);
+      for (unsigned d = lo; d <= hi; d++) first[d] = txt_node_line(k);
       if (lo == hi) snprintf(what, sizeof what, "depth %u", lo);
       else snprintf(what, sizeof what, "depths %u-%u", lo, hi);
-      if ((st = level_node(y, v, node_line(k), what, &l)) != CS_OK) return st;
+      if ((st = level_node(y, v, txt_node_line(k), what, &l)) != CS_OK) return st;
       for (unsigned d = lo; d <= hi; d++) c->level[d] = l;
       any = 1;
     }
@@ -840,10 +782,10 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
   if (vn[C_UNIFIED]) {
     for (int i = C_PRESET; i <= C_LEVELS; i++)
       if (kn[i])
-        return perr(&y->p, node_line(kn[C_UNIFIED]), CS_E_KEY,
+        return perr(&y->p, txt_node_line(kn[C_UNIFIED]), CS_E_KEY,
                     "unified excludes preset, default and levels ('%s' on line %zu)",
-                    config_keys[i], node_line(kn[i]));
-    if ((st = level_node(y, vn[C_UNIFIED], node_line(kn[C_UNIFIED]), "unified",
+                    config_keys[i], txt_node_line(kn[i]));
+    if ((st = level_node(y, vn[C_UNIFIED], txt_node_line(kn[C_UNIFIED]), "unified",
                          &c->unified_cfg)) != CS_OK)
       return st;
     c->unified = 1;
@@ -852,13 +794,13 @@ static cs_status load_config(yp *y, const yaml_node_t *n, cs_config *c, size_t *
 
   /* 7. */
   if (vn[C_L2]) {
-    if ((st = level_node(y, vn[C_L2], node_line(kn[C_L2]), "l2", &c->l2)) != CS_OK) return st;
+    if ((st = level_node(y, vn[C_L2], txt_node_line(kn[C_L2]), "l2", &c->l2)) != CS_OK) return st;
     c->has_l2 = 1;
   }
 
   /* 8. */
   if (!any)
-    return perr(&y->p, node_line(n), CS_E_KEY,
+    return perr(&y->p, txt_node_line(n), CS_E_KEY,
                 "config '%s' defines no cache (give preset, default, levels or unified)", name);
   snprintf(c->name, sizeof c->name, "%s", name);
   return CS_OK;
@@ -898,29 +840,6 @@ static cs_status check_duplicates(yp *y, const cs_config *c, const size_t *lines
   return st;
 }
 
-/* The line of byte `off` of text. */
-static size_t offset_line(const char *text, size_t len, size_t off) {
-  size_t line = 1;
-  for (size_t i = 0; i < off && i < len; i++) line += text[i] == '\n';
-  return line;
-}
-
-/* A libyaml failure as a diag. */
-static cs_status yaml_error(yp *y, const yaml_parser_t *ps, const char *text, size_t len) {
-  const char *problem = ps->problem ? ps->problem : "malformed input";
-  size_t line;
-  if (ps->error == YAML_MEMORY_ERROR) return perr(&y->p, 1, CS_E_NOMEM, "out of memory");
-  if (ps->error == YAML_READER_ERROR) {
-    line = offset_line(text, len, ps->problem_offset);
-    return perr(&y->p, line, CS_E_SYNTAX, "syntax error: %s", problem);
-  }
-  line = ps->problem_mark.line + 1;
-  if (ps->context)
-    return perr(&y->p, line, CS_E_SYNTAX, "syntax error: %s (%s on line %zu)", problem,
-                ps->context, ps->context_mark.line + 1);
-  return perr(&y->p, line, CS_E_SYNTAX, "syntax error: %s", problem);
-}
-
 /* Read the document's configs.  Steps:
 **   1. the root must be a mapping: either `configs:` and nothing else, a
 **      non-empty list of config mappings, or one config mapping;
@@ -934,15 +853,15 @@ static cs_status load_document(yp *y, cs_config **out, size_t *n) {
   size_t *lines = NULL, count, i;
   unsigned char *used = NULL;
   cs_status st = CS_OK;
-  qbuf q;
+  txt_qbuf q;
 
   /* 1. */
   if (!root)
     return perr(&y->p, 1, CS_E_SYNTAX, "empty document (expected a config, or configs: [...])");
   if (root->type != YAML_MAPPING_NODE)
-    return perr(&y->p, node_line(root), CS_E_SYNTAX,
+    return perr(&y->p, txt_node_line(root), CS_E_SYNTAX,
                 "expected a mapping (a config, or configs: [...]), found a %s",
-                root->type == YAML_SCALAR_NODE ? "single value" : "list");
+                txt_kind_name(root));
   yaml_node_pair_t *pr, *end;
   const yaml_node_t *configs_key = NULL;
   for (pr = root->data.mapping.pairs.start, end = root->data.mapping.pairs.top; pr < end; pr++) {
@@ -951,8 +870,8 @@ static cs_status load_document(yp *y, cs_config **out, size_t *n) {
     if ((st = pair_key(y, pr, &k, &v, &key)) != CS_OK) return st;
     if (strcmp(key, "configs")) continue;
     if (configs_key)
-      return perr(&y->p, node_line(k), CS_E_KEY, "key 'configs' given twice (first on line %zu)",
-                  node_line(configs_key));
+      return perr(&y->p, txt_node_line(k), CS_E_KEY,
+                  "key 'configs' given twice (first on line %zu)", txt_node_line(configs_key));
     configs_key = k;
     list = v;
   }
@@ -961,14 +880,14 @@ static cs_status load_document(yp *y, cs_config **out, size_t *n) {
       const yaml_node_t *k = yaml_document_get_node(&y->doc, pr->key);
       const char *key = (const char *)k->data.scalar.value;
       if (strcmp(key, "configs"))
-        return perr(&y->p, node_line(k), CS_E_KEY,
+        return perr(&y->p, txt_node_line(k), CS_E_KEY,
                     "unknown key '%s' next to 'configs' (a file holds configs: [...] or one "
-                    "config)", Q(q, key));
+                    "config)", TXT_Q(q, key));
     }
     if (list->type != YAML_SEQUENCE_NODE)
-      return perr(&y->p, node_line(list), CS_E_SYNTAX, "configs: expected a list of configs");
+      return perr(&y->p, txt_node_line(list), CS_E_SYNTAX, "configs: expected a list of configs");
     count = (size_t)(list->data.sequence.items.top - list->data.sequence.items.start);
-    if (!count) return perr(&y->p, node_line(list), CS_E_VALUE, "configs: empty list");
+    if (!count) return perr(&y->p, txt_node_line(list), CS_E_VALUE, "configs: empty list");
   } else {
     single = root;
     count = 1;
@@ -983,14 +902,14 @@ static cs_status load_document(yp *y, cs_config **out, size_t *n) {
       int id = list->data.sequence.items.start[i];
       const yaml_node_t *it = yaml_document_get_node(&y->doc, id);
       if (!it || it->type != YAML_MAPPING_NODE) {
-        st = perr(&y->p, it ? node_line(it) : node_line(list), CS_E_SYNTAX,
+        st = perr(&y->p, it ? txt_node_line(it) : txt_node_line(list), CS_E_SYNTAX,
                   "configs: item %zu is not a config mapping", i + 1);
         goto fail;
       }
       if (used[id]) {
-        st = perr(&y->p, node_line(list), CS_E_KEY,
+        st = perr(&y->p, txt_node_line(list), CS_E_KEY,
                   "configs: item %zu repeats the config of line %zu (an alias)", i + 1,
-                  node_line(it));
+                  txt_node_line(it));
         goto fail;
       }
       used[id] = 1;
@@ -1022,54 +941,23 @@ fail:
   return st;
 }
 
-/* Check the nesting and the anchors of text on libyaml's event stream
-** (see CS_CONFIG_MAX_NESTING and CS_CONFIG_MAX_ANCHORS).  A syntax error
-** found here is reported as the loader would report it. */
-static cs_status check_events(yp *y, const char *text, size_t len) {
-  yaml_parser_t ps;
-  yaml_event_t ev;
-  cs_status st = CS_OK;
-  int depth = 0;
-  size_t anchors = 0;
-  if (!yaml_parser_initialize(&ps)) return perr(&y->p, 1, CS_E_NOMEM, "out of memory");
-  yaml_parser_set_input_string(&ps, (const unsigned char *)text, len);
-  for (;;) {
-    if (!yaml_parser_parse(&ps, &ev)) {
-      st = yaml_error(y, &ps, text, len);
-      break;
-    }
-    yaml_event_type_t type = ev.type;
-    const yaml_char_t *anchor = type == YAML_SCALAR_EVENT           ? ev.data.scalar.anchor
-                                : type == YAML_SEQUENCE_START_EVENT ? ev.data.sequence_start.anchor
-                                : type == YAML_MAPPING_START_EVENT  ? ev.data.mapping_start.anchor
-                                                                    : NULL;
-    if (type == YAML_SEQUENCE_START_EVENT || type == YAML_MAPPING_START_EVENT) {
-      if (++depth > CS_CONFIG_MAX_NESTING)
-        st = perr(&y->p, ev.start_mark.line + 1, CS_E_SYNTAX,
-                  "lists and mappings nested more than %d deep (a config file nests 5)",
-                  CS_CONFIG_MAX_NESTING);
-    } else if (type == YAML_SEQUENCE_END_EVENT || type == YAML_MAPPING_END_EVENT) {
-      depth--;
-    }
-    if (anchor && ++anchors > CS_CONFIG_MAX_ANCHORS)
-      st = perr(&y->p, ev.start_mark.line + 1, CS_E_LIMIT, "more than %d anchors (&name)",
-                CS_CONFIG_MAX_ANCHORS);
-    yaml_event_delete(&ev);
-    if (st != CS_OK || type == YAML_STREAM_END_EVENT) break;
-  }
-  yaml_parser_delete(&ps);
-  return st;
-}
+/* What a config file may hold of YAML (txt_yaml_load). */
+static const txt_yaml_rules config_rules = {
+  .max_nesting = CS_CONFIG_MAX_NESTING,
+  .max_anchors = CS_CONFIG_MAX_ANCHORS,
+  .nest_note = "a config file nests 5",
+  .second_note = "a file holds one; list configs under configs:",
+};
 
 /* Parse text.  Steps:
-**   1. check nesting and anchors on the event stream (check_events);
-**   2. load the first YAML document (syntax errors name their line);
-**   3. refuse a second document;
-**   4. read the configs (load_document). */
+**   1. load its one YAML document (txt_yaml_load: nesting and anchors
+**      checked on the event stream, syntax errors named by line, a second
+**      document refused);
+**   2. read the configs (load_document). */
 cs_status cs_config_parse(const char *text, size_t len, const char *name, cs_config **out,
                           size_t *n, cs_diag *diag) {
   yp y;
-  yaml_parser_t ps;
+  txt_err e;
   cs_status st;
   if (out) *out = NULL;
   if (n) *n = 0;
@@ -1078,40 +966,15 @@ cs_status cs_config_parse(const char *text, size_t len, const char *name, cs_con
   memset(&y, 0, sizeof y);
   y.p.diag = diag;
   y.p.has_file = 1;
-  clean(y.p.file, name ? name : "<config>", sizeof y.p.file - 4);
+  txt_clean(y.p.file, name ? name : "<config>", sizeof y.p.file - 4);
 
   /* 1. */
-  if ((st = check_events(&y, text, len)) != CS_OK) return st;
-  if (!yaml_parser_initialize(&ps)) return cs_fail(diag, CS_E_NOMEM, "%s: out of memory", y.p.file);
-  yaml_parser_set_input_string(&ps, (const unsigned char *)text, len);
+  if ((st = from_txt(&y.p, txt_yaml_load(text, len, &config_rules, &y.doc, &e), &e)) != CS_OK)
+    return st;
 
   /* 2. */
-  if (!yaml_parser_load(&ps, &y.doc)) {
-    st = yaml_error(&y, &ps, text, len);
-    yaml_parser_delete(&ps);
-    return st;
-  }
-
-  /* 3. */
-  yaml_document_t more;
-  if (!yaml_parser_load(&ps, &more)) {
-    st = yaml_error(&y, &ps, text, len);
-    goto done;
-  }
-  yaml_node_t *extra = yaml_document_get_root_node(&more);
-  if (extra) {
-    st = perr(&y.p, node_line(extra), CS_E_SYNTAX,
-              "a second YAML document (a file holds one; list configs under configs:)");
-    yaml_document_delete(&more);
-    goto done;
-  }
-  yaml_document_delete(&more);
-
-  /* 4. */
   st = load_document(&y, out, n);
-done:
   yaml_document_delete(&y.doc);
-  yaml_parser_delete(&ps);
   return st;
 }
 
@@ -1120,7 +983,7 @@ cs_status cs_config_load(const char *path, cs_config **out, size_t *n, cs_diag *
   if (out) *out = NULL;
   if (n) *n = 0;
   if (!path || !out || !n) return cs_fail(diag, CS_E_ARG, "no path or output given");
-  clean(pb, path, sizeof pb - 4);
+  txt_clean(pb, path, sizeof pb - 4);
   char *buf;
   size_t len;
   fmt_error fe;

@@ -172,6 +172,10 @@ const cs_policy_ops *cs_policy_at(size_t i);
 const char *cs_policy_name(const cs_policy_ops *p);
 /* One line on what the policy does. */
 const char *cs_policy_summary(const cs_policy_ops *p);
+/* The registered policy names, comma separated ("lru, fifo, ..."), into
+** buf of cap bytes, cut short when they do not fit; for messages that list
+** the known policies. */
+void cs_policy_names(char *buf, size_t cap);
 
 /* ------------------------------------------------------------------------ */
 /* 4. Runs                                                                  */

@@ -2,6 +2,7 @@
 #   octrace_fmt  static library: status codes, Morton codes, atomic files,
 #                the trace record layer and container layer (fmt.h)
 #   traceinfo    prints and validates a trace
+#   text/        octrace_txt, the helpers under the YAML readers (txt.h)
 add_library(octrace_fmt STATIC
   status.c
   container.c
@@ -24,5 +25,6 @@ endif()
 
 add_executable(traceinfo traceinfo.c)
 target_link_libraries(traceinfo PRIVATE octrace_fmt octrace_warnings)
+add_subdirectory(text)
 add_subdirectory(voxel)
 add_subdirectory(image)

@@ -15,7 +15,7 @@ add_library(octrace_sw STATIC spec.c plan.c results.c)
 target_include_directories(octrace_sw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octrace_sw
   PUBLIC octrace_cs octrace_fmt octrace_options
-  PRIVATE octrace_warnings PkgConfig::YAML PkgConfig::XXHASH m)
+  PRIVATE octrace_warnings octrace_txt PkgConfig::YAML PkgConfig::XXHASH m)
 
 add_executable(sweep sweep.c)
 target_link_libraries(sweep PRIVATE octrace_sw octrace_warnings Threads::Threads)

@@ -14,17 +14,20 @@
 ** The layout:
 **
 **   1. Status codes and factor names.
-**   2. Messages and scalar readers: the "FILE:LINE: " prefix, quoting of
-**      user text, integers with k/M suffixes, names.
+**   2. Messages and scalar readers: the "FILE:LINE: " prefix, the mapping
+**      of txt_ errors to sw_status, small word and number checks.  Quoting
+**      of user text, integers with k/M suffixes, names and depth ranges
+**      are formats/text/txt.h's, shared with cachesim's config reader.
 **   3. Level readers: one per factor, each turning the text of one level
 **      into its normalized string ("4k" -> "4096") or an error.
 **   4. The walk of the document: small helpers over libyaml's tree, then
 **      factors, cameras, per-depth overrides, responses, constraints, the
 **      trace and cache sections and the root.
-**   5. Entry points: the event-stream check, parse, load, free.
+**   5. Entry points: parse (txt_yaml_load: the event-stream check, then
+**      libyaml's loader), load, free.
 **
 ** Strictness.  As in cachesim's config reader (cachesim/config.c), which
-** this file follows in approach but shares no code with, every input the
+** this file follows in approach and shares txt.h with, every input the
 ** reader does not understand is an error: an unknown or repeated key, a
 ** level given twice in one factor, an empty list, a value of the wrong
 ** kind or out of range.  Nothing is ever read as a default in silence.
@@ -52,6 +55,7 @@
 #include "fmt.h"
 #include "sw.h"
 #include "sw_internal.h"
+#include "txt.h"
 
 /* Deepest nesting of lists and mappings a sweep file may have.  Default
 ** 16: the format nests 5 deep (root, trace, camera list, camera, eye), so
@@ -71,11 +75,6 @@
 ** paths is 100 KB); the bound keeps libyaml's tree (about 200 bytes a
 ** node) small whatever the input.  Beyond it: SW_E_VALUE. */
 #define SW_SPEC_MAX_BYTES ((size_t)4 << 20)
-
-/* Longest piece of user text quoted in a message, in bytes.  Default 40:
-** enough to recognize a value, short enough that a message quoting two
-** values and a path stays within sw_diag's 512 bytes. */
-#define QUOTE_MAX 40
 
 /* Longest file name shown in a message prefix, in bytes.  Default 200
 ** (cut with "..."), the same as cachesim's. */
@@ -133,22 +132,8 @@ static const char *const cache_defaults[SW_C_NCACHE] = {
 /* 2. Messages and scalar readers                                           */
 /* ------------------------------------------------------------------------ */
 
-/* Copy at most `max` bytes of s into dst (which holds max + 4 bytes),
-** control bytes replaced by '?', "..." appended when s was longer. */
-static const char *clean(char *dst, const char *s, size_t max) {
-  size_t i = 0;
-  for (; s[i] && i < max; i++) {
-    unsigned char ch = (unsigned char)s[i];
-    dst[i] = (ch < 0x20 || ch == 0x7f) ? '?' : (char)ch;
-  }
-  if (s[i]) { memcpy(dst + i, "...", 3); i += 3; }
-  dst[i] = 0;
-  return dst;
-}
-
-/* A quoting buffer; a message that quotes two values uses two. */
-typedef struct qbuf { char text[QUOTE_MAX + 4]; } qbuf;
-#define Q(b, str) clean((b).text, (str), QUOTE_MAX)
+/* Quoting of user text in messages (TXT_Q, at most TXT_QUOTE_MAX bytes)
+** is txt.h's. */
 
 /* The reader of one document. */
 typedef struct rd {
@@ -169,49 +154,25 @@ static sw_status perr(rd *r, size_t line, sw_status st, const char *fmt, ...) {
   return sw_fail(r->diag, st, "%s:%zu: %s", r->file, line, msg);
 }
 
-/* Read the n bytes at s as decimal digits, then (when `suffix`) an
-** optional k or K (x 1024) or M (x 1048576).  Returns 0 if they are not of
-** that form, 2 if they are but the value does not fit in 64 bits, else 1
-** with *v set. */
-static int read_uint_n(const char *s, size_t n, int suffix, uint64_t *v) {
-  const char *p = s, *e = s + n;
-  uint64_t x = 0, mul = 1;
-  int ovf = 0;
-  if (p == e || *p < '0' || *p > '9') return 0;
-  for (; p < e && *p >= '0' && *p <= '9'; p++) {
-    unsigned dg = (unsigned)(*p - '0');
-    if (x > (UINT64_MAX - dg) / 10) ovf = 1;
-    else x = x * 10 + dg;
-  }
-  if (suffix && p < e && (*p == 'k' || *p == 'K')) { mul = 1024; p++; }
-  else if (suffix && p < e && *p == 'M') { mul = 1048576; p++; }
-  if (p != e) return 0;
-  if (ovf || x > UINT64_MAX / mul) return 2;
-  *v = x * mul;
-  return 1;
-}
-static int read_uint(const char *s, int suffix, uint64_t *v) {
-  return read_uint_n(s, strlen(s), suffix, v);
+/* A txt_ error as an sw_status: NOMEM and SYNTAX keep their class, all
+** else (a list or mapping where a single value belongs, a NUL byte, too
+** many anchors) is SW_E_VALUE; the message gets the "FILE:LINE: " prefix,
+** or "FILE: " for line 0.  TXT_OK is SW_OK. */
+static sw_status from_txt(rd *r, txt_status ts, const txt_err *e) {
+  if (ts == TXT_OK) return SW_OK;
+  sw_status st = ts == TXT_E_NOMEM ? SW_E_NOMEM : ts == TXT_E_SYNTAX ? SW_E_SYNTAX : SW_E_VALUE;
+  if (!e->line) return sw_fail(r->diag, st, "%s: %s", r->file, e->msg);
+  return perr(r, e->line, st, "%s", e->msg);
 }
 
 /* Is s an integer in lo..hi (decimal digits, suffixes when `suffix`)? */
 static int uint_in(const char *s, int suffix, uint64_t lo, uint64_t hi, uint64_t *v) {
-  return read_uint(s, suffix, v) == 1 && *v >= lo && *v <= hi;
+  return txt_read_uint(s, suffix, v) == 1 && *v >= lo && *v <= hi;
 }
 
 /* A name (of the sweep, of a camera): 1..SW_NAME_MAX bytes of
 ** [A-Za-z0-9_.:+-]. */
-static int name_ok(const char *s) {
-  size_t n = strlen(s);
-  if (n < 1 || n > SW_NAME_MAX) return 0;
-  for (size_t i = 0; i < n; i++) {
-    unsigned char ch = (unsigned char)s[i];
-    if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-          ch == '_' || ch == '.' || ch == ':' || ch == '+' || ch == '-'))
-      return 0;
-  }
-  return 1;
-}
+static int name_ok(const char *s) { return txt_name_ok(s, SW_NAME_MAX); }
 #define NAME_RULE "1..63 characters of A-Z a-z 0-9 _ . : + -"
 
 /* Does s hold a control byte? */
@@ -226,17 +187,6 @@ static int lookup(const char *s, const char *const *words, int n) {
   for (int i = 0; i < n; i++)
     if (!strcmp(s, words[i])) return i;
   return -1;
-}
-
-/* The registered policy names, comma separated, into buf. */
-static void policy_names(char *buf, size_t cap) {
-  size_t n = 0;
-  buf[0] = 0;
-  for (size_t i = 0; cs_policy_at(i) && n + 1 < cap; i++) {
-    int k = snprintf(buf + n, cap - n, "%s%s", i ? ", " : "", cs_policy_name(cs_policy_at(i)));
-    if (k < 0) break;
-    n += (size_t)k;
-  }
 }
 
 /* ------------------------------------------------------------------------ */
@@ -259,23 +209,24 @@ static const char *const INDEX[] = {"low", "xor"};
 /* A catalogue name or a mesh path, kept as written: 1..SCENE_MAX bytes,
 ** no control byte, no space at either end. */
 static sw_status rd_scene(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   size_t n = strlen(s);
   if (n == 0) return perr(r, line, SW_E_VALUE, "scene: empty name");
   if (n > SCENE_MAX)
-    return perr(r, line, SW_E_VALUE, "scene '%s' is longer than %d bytes", Q(q, s), SCENE_MAX);
-  if (has_control(s)) return perr(r, line, SW_E_VALUE, "scene '%s' holds a control byte", Q(q, s));
+    return perr(r, line, SW_E_VALUE, "scene '%s' is longer than %d bytes", TXT_Q(q, s), SCENE_MAX);
+  if (has_control(s))
+    return perr(r, line, SW_E_VALUE, "scene '%s' holds a control byte", TXT_Q(q, s));
   if (s[0] == ' ' || s[n - 1] == ' ')
-    return perr(r, line, SW_E_VALUE, "scene '%s' starts or ends with a space", Q(q, s));
+    return perr(r, line, SW_E_VALUE, "scene '%s' starts or ends with a space", TXT_Q(q, s));
   memcpy(out, s, n + 1);
   return SW_OK;
 }
 
 static sw_status rd_depth(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!uint_in(s, 0, 1, FMT_MORTON_MAX_DEPTH, &v))
-    return perr(r, line, SW_E_VALUE, "depth '%s' is not an integer in 1..%d", Q(q, s),
+    return perr(r, line, SW_E_VALUE, "depth '%s' is not an integer in 1..%d", TXT_Q(q, s),
                 FMT_MORTON_MAX_DEPTH);
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
@@ -283,31 +234,31 @@ static sw_status rd_depth(rd *r, size_t line, const char *s, char *out) {
 
 /* WxH, both sides 1..65535, lower-case x. */
 static sw_status rd_res(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   const char *x = strchr(s, 'x');
   uint64_t w = 0, h = 0;
-  if (!x || read_uint_n(s, (size_t)(x - s), 0, &w) != 1 || !uint_in(x + 1, 0, 1, 65535, &h) ||
+  if (!x || txt_read_uint_n(s, (size_t)(x - s), 0, &w) != 1 || !uint_in(x + 1, 0, 1, 65535, &h) ||
       w < 1 || w > 65535)
-    return perr(r, line, SW_E_VALUE, "res '%s' is not WxH with sides in 1..65535", Q(q, s));
+    return perr(r, line, SW_E_VALUE, "res '%s' is not WxH with sides in 1..65535", TXT_Q(q, s));
   snprintf(out, LEVEL_CAP, "%llux%llu", (unsigned long long)w, (unsigned long long)h);
   return SW_OK;
 }
 
 /* Tile side: tracegen's --tile bound. */
 static sw_status rd_tile(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!uint_in(s, 0, 1, 65536, &v))
-    return perr(r, line, SW_E_VALUE, "tile '%s' is not an integer in 1..65536", Q(q, s));
+    return perr(r, line, SW_E_VALUE, "tile '%s' is not an integer in 1..65536", TXT_Q(q, s));
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
 }
 
 static sw_status rd_units(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!uint_in(s, 0, 1, FMT_MAX_UNITS, &v))
-    return perr(r, line, SW_E_VALUE, "units '%s' is not an integer in 1..%u", Q(q, s),
+    return perr(r, line, SW_E_VALUE, "units '%s' is not an integer in 1..%u", TXT_Q(q, s),
                 FMT_MAX_UNITS);
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
@@ -316,9 +267,9 @@ static sw_status rd_units(rd *r, size_t line, const char *s, char *out) {
 /* A word of `words`, copied. */
 static sw_status rd_word(rd *r, size_t line, const char *s, char *out, const char *what,
                          const char *const *words, int n, const char *list) {
-  qbuf q;
+  txt_qbuf q;
   if (lookup(s, words, n) < 0)
-    return perr(r, line, SW_E_VALUE, "%s '%s' is not %s", what, Q(q, s), list);
+    return perr(r, line, SW_E_VALUE, "%s '%s' is not %s", what, TXT_Q(q, s), list);
   snprintf(out, LEVEL_CAP, "%s", s);
   return SW_OK;
 }
@@ -329,12 +280,12 @@ static sw_status rd_assign(rd *r, size_t line, const char *s, char *out) {
 
 /* ordered, thesis, restart or shortstack:N with N in 1..64. */
 static sw_status rd_traversal(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!strncmp(s, "shortstack:", 11)) {
     if (!uint_in(s + 11, 0, 1, 64, &v))
       return perr(r, line, SW_E_VALUE, "traversal '%s': N of shortstack:N is not in 1..64",
-                  Q(q, s));
+                  TXT_Q(q, s));
     snprintf(out, LEVEL_CAP, "shortstack:%llu", (unsigned long long)v);
     return SW_OK;
   }
@@ -347,59 +298,59 @@ static sw_status rd_precision(rd *r, size_t line, const char *s, char *out) {
 }
 
 static sw_status rd_preset(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   if (!strncmp(s, "thesis:", 7))
     return perr(r, line, SW_E_VALUE,
                 "preset '%s' is not thesis, naive or uniform (give the size under lines)",
-                Q(q, s));
+                TXT_Q(q, s));
   return rd_word(r, line, s, out, "preset", PRESET, 3, "thesis, naive or uniform");
 }
 
 /* Lines of a cache: 1..CS_MAX_LINES, suffixes k, M. */
 static sw_status rd_lines(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!uint_in(s, 1, 1, CS_MAX_LINES, &v))
     return perr(r, line, SW_E_VALUE, "lines '%s' is not an integer in 1..%llu (suffixes k, M)",
-                Q(q, s), (unsigned long long)CS_MAX_LINES);
+                TXT_Q(q, s), (unsigned long long)CS_MAX_LINES);
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
 }
 
 /* `full`, or 1..CS_MAX_LINES with suffixes k, M. */
 static sw_status rd_ways(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
   if (!strcmp(s, "full")) {
     snprintf(out, LEVEL_CAP, "full");
     return SW_OK;
   }
   if (!uint_in(s, 1, 1, CS_MAX_LINES, &v))
-    return perr(r, line, SW_E_VALUE, "ways '%s' is not 'full' or an integer in 1..%llu%s", Q(q, s),
-                (unsigned long long)CS_MAX_LINES,
-                read_uint(s, 1, &v) == 1 && v == 0 ? " (write 'full' for one set)" : "");
+    return perr(r, line, SW_E_VALUE, "ways '%s' is not 'full' or an integer in 1..%llu%s",
+                TXT_Q(q, s), (unsigned long long)CS_MAX_LINES,
+                txt_read_uint(s, 1, &v) == 1 && v == 0 ? " (write 'full' for one set)" : "");
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
 }
 
 /* A policy of cachesim's registry, stored by its registry name. */
 static sw_status rd_policy(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   const cs_policy_ops *p = cs_policy_find(s);
   if (!p) {
     char known[200];
-    policy_names(known, sizeof known);
-    return perr(r, line, SW_E_VALUE, "unknown policy '%s' (known: %s)", Q(q, s), known);
+    cs_policy_names(known, sizeof known);
+    return perr(r, line, SW_E_VALUE, "unknown policy '%s' (known: %s)", TXT_Q(q, s), known);
   }
   snprintf(out, LEVEL_CAP, "%s", cs_policy_name(p));
   return SW_OK;
 }
 
 static sw_status rd_line_nodes(rd *r, size_t line, const char *s, char *out) {
-  qbuf q;
+  txt_qbuf q;
   uint64_t v;
-  if (read_uint(s, 0, &v) != 1 || (v != 1 && v != 8))
-    return perr(r, line, SW_E_VALUE, "line_nodes '%s' is not 1 or 8", Q(q, s));
+  if (txt_read_uint(s, 0, &v) != 1 || (v != 1 && v != 8))
+    return perr(r, line, SW_E_VALUE, "line_nodes '%s' is not 1 or 8", TXT_Q(q, s));
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
 }
@@ -417,13 +368,6 @@ static const level_reader cache_readers[SW_C_NCACHE] = {
 /* 4. The walk of the document                                              */
 /* ------------------------------------------------------------------------ */
 
-static size_t node_line(const yaml_node_t *n) { return n->start_mark.line + 1; }
-
-static const char *kind_name(const yaml_node_t *n) {
-  return n->type == YAML_MAPPING_NODE ? "mapping" : n->type == YAML_SEQUENCE_NODE ? "list"
-                                                                                   : "single value";
-}
-
 /* Is n a YAML null: a plain scalar that is empty, ~ or null? */
 static int is_null(const yaml_node_t *n) {
   if (n->type != YAML_SCALAR_NODE || n->data.scalar.style != YAML_PLAIN_SCALAR_STYLE) return 0;
@@ -432,28 +376,17 @@ static int is_null(const yaml_node_t *n) {
          !strcmp(s, "NULL");
 }
 
-/* The text of scalar n, or an error naming `what`. */
+/* The text of scalar n, or an error naming `what` (txt_scalar). */
 static sw_status scalar(rd *r, const yaml_node_t *n, const char *what, const char **out) {
-  *out = "";
-  if (n->type != YAML_SCALAR_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "%s: expected a single value, found a %s", what,
-                kind_name(n));
-  const char *s = (const char *)n->data.scalar.value;
-  if (strlen(s) != n->data.scalar.length)
-    return perr(r, node_line(n), SW_E_VALUE, "%s: value holds a NUL byte", what);
-  *out = s;
-  return SW_OK;
+  txt_err e;
+  return from_txt(r, txt_scalar(n, what, out, &e), &e);
 }
 
-/* The key and value of a pair; the key must be a scalar. */
+/* The key and value of a pair; the key must be a scalar (txt_pair_key). */
 static sw_status pair_key(rd *r, const yaml_node_pair_t *pr, const yaml_node_t **kn,
                           const yaml_node_t **vn, const char **key) {
-  yaml_document_t *doc = &r->doc;
-  *key = "";
-  *kn = yaml_document_get_node(doc, pr->key);
-  *vn = yaml_document_get_node(doc, pr->value);
-  if (!*kn || !*vn) return perr(r, 1, SW_E_SYNTAX, "broken mapping");
-  return scalar(r, *kn, "key", key);
+  txt_err e;
+  return from_txt(r, txt_pair_key(&r->doc, pr, kn, vn, key, &e), &e);
 }
 
 static yaml_node_t *item(rd *r, const yaml_node_t *seq, size_t i) {
@@ -469,7 +402,7 @@ static size_t items(const yaml_node_t *seq) {
 static sw_status slot_keys(rd *r, const yaml_node_t *n, const char *in,
                            const char *const *keys, int nkeys, const char *list,
                            const yaml_node_t **kn, const yaml_node_t **vn) {
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   for (int i = 0; i < nkeys; i++) kn[i] = vn[i] = NULL;
   for (yaml_node_pair_t *pr = n->data.mapping.pairs.start; pr < n->data.mapping.pairs.top; pr++) {
@@ -478,11 +411,11 @@ static sw_status slot_keys(rd *r, const yaml_node_t *n, const char *in,
     if ((st = pair_key(r, pr, &k, &v, &key)) != SW_OK) return st;
     int i = lookup(key, keys, nkeys);
     if (i < 0)
-      return perr(r, node_line(k), SW_E_KEY, "%s%sunknown key '%s' (known: %s)", in,
-                  *in ? ": " : "", Q(q, key), list);
+      return perr(r, txt_node_line(k), SW_E_KEY, "%s%sunknown key '%s' (known: %s)", in,
+                  *in ? ": " : "", TXT_Q(q, key), list);
     if (kn[i])
-      return perr(r, node_line(k), SW_E_KEY, "%s%skey '%s' given twice (first on line %zu)", in,
-                  *in ? ": " : "", key, node_line(kn[i]));
+      return perr(r, txt_node_line(k), SW_E_KEY, "%s%skey '%s' given twice (first on line %zu)", in,
+                  *in ? ": " : "", key, txt_node_line(kn[i]));
     kn[i] = k;
     vn[i] = v;
   }
@@ -559,13 +492,13 @@ static sw_status slist_push(rd *r, slist *l, const char *s, size_t line) {
 /* Refuse a string given twice in l; `what` names the list and `noun` its
 ** items in the message. */
 static sw_status slist_unique(rd *r, const slist *l, const char *what, const char *noun) {
-  qbuf q;
+  txt_qbuf q;
   size_t dup = 0, first = 0;
   int f = find_dup(l->v, l->line, l->n, &dup, &first);
   if (f < 0) return perr(r, 1, SW_E_NOMEM, "out of memory");
   if (f)
     return perr(r, l->line[dup], SW_E_VALUE, "%s: %s '%s' given twice (first on line %zu)", what,
-                noun, Q(q, l->v[dup]), l->line[first]);
+                noun, TXT_Q(q, l->v[dup]), l->line[first]);
   return SW_OK;
 }
 
@@ -591,31 +524,31 @@ static sw_status read_factor(rd *r, const char *what, const yaml_node_t *n,
   char norm[LEVEL_CAP];
   /* 1. */
   if (is_null(n))
-    return perr(r, node_line(n), SW_E_EMPTY, "%s: no level given (write a level or a list)",
+    return perr(r, txt_node_line(n), SW_E_EMPTY, "%s: no level given (write a level or a list)",
                 what);
   if (n->type == YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "%s: expected a level or a list of levels, found a "
-                "mapping", what);
+    return perr(r, txt_node_line(n), SW_E_VALUE,
+                "%s: expected a level or a list of levels, found a mapping", what);
   size_t count = n->type == YAML_SEQUENCE_NODE ? items(n) : 1;
-  if (count == 0) return perr(r, node_line(n), SW_E_EMPTY, "%s: empty list of levels", what);
+  if (count == 0) return perr(r, txt_node_line(n), SW_E_EMPTY, "%s: empty list of levels", what);
 
   /* 2. */
   for (size_t i = 0; i < count; i++) {
     const yaml_node_t *it = n->type == YAML_SEQUENCE_NODE ? item(r, n, i) : n;
     const char *s;
-    if (!it) { st = perr(r, node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
+    if (!it) { st = perr(r, txt_node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
     if (it->type != YAML_SCALAR_NODE) {
-      st = perr(r, node_line(it), SW_E_VALUE, "%s: level %zu is a %s, not a single value", what,
-                i + 1, kind_name(it));
+      st = perr(r, txt_node_line(it), SW_E_VALUE, "%s: level %zu is a %s, not a single value", what,
+                i + 1, txt_kind_name(it));
       goto done;
     }
     if (is_null(it)) {
-      st = perr(r, node_line(it), SW_E_VALUE, "%s: level %zu is empty", what, i + 1);
+      st = perr(r, txt_node_line(it), SW_E_VALUE, "%s: level %zu is empty", what, i + 1);
       goto done;
     }
     if ((st = scalar(r, it, what, &s)) != SW_OK) goto done;
-    if ((st = reader(r, node_line(it), s, norm)) != SW_OK) goto done;
-    if ((st = slist_push(r, &l, norm, node_line(it))) != SW_OK) goto done;
+    if ((st = reader(r, txt_node_line(it), s, norm)) != SW_OK) goto done;
+    if ((st = slist_push(r, &l, norm, txt_node_line(it))) != SW_OK) goto done;
   }
 
   /* 3. */
@@ -657,19 +590,19 @@ static int read_double(const char *s, double *v) {
 
 /* eye, target or up: a list of three numbers. */
 static sw_status read_vec3(rd *r, const yaml_node_t *n, const char *what, double v[3]) {
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   if (n->type != YAML_SEQUENCE_NODE || items(n) != 3)
-    return perr(r, node_line(n), SW_E_VALUE, "camera %s: expected a list of 3 numbers [x, y, z]",
-                what);
+    return perr(r, txt_node_line(n), SW_E_VALUE,
+                "camera %s: expected a list of 3 numbers [x, y, z]", what);
   for (size_t i = 0; i < 3; i++) {
     const yaml_node_t *it = item(r, n, i);
     const char *s;
-    if (!it) return perr(r, node_line(n), SW_E_SYNTAX, "broken list");
+    if (!it) return perr(r, txt_node_line(n), SW_E_SYNTAX, "broken list");
     if ((st = scalar(r, it, what, &s)) != SW_OK) return st;
     if (!read_double(s, &v[i]))
-      return perr(r, node_line(it), SW_E_VALUE, "camera %s: '%s' is not a finite number", what,
-                  Q(q, s));
+      return perr(r, txt_node_line(it), SW_E_VALUE, "camera %s: '%s' is not a finite number", what,
+                  TXT_Q(q, s));
   }
   return SW_OK;
 }
@@ -689,7 +622,7 @@ static double dot3(const double a[3], const double b[3]) {
 static sw_status read_camera(rd *r, const yaml_node_t *n, size_t idx, sw_camera *c) {
   const yaml_node_t *kn[CAM_COUNT], *vn[CAM_COUNT];
   const char *s;
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   memset(c, 0, sizeof *c);
 
@@ -697,39 +630,39 @@ static sw_status read_camera(rd *r, const yaml_node_t *n, size_t idx, sw_camera 
   if (n->type == YAML_SCALAR_NODE) {
     if ((st = scalar(r, n, "camera", &s)) != SW_OK) return st;
     if (strcmp(s, "default"))
-      return perr(r, node_line(n), SW_E_VALUE,
+      return perr(r, txt_node_line(n), SW_E_VALUE,
                   "camera %zu: '%s' is not 'default' or a mapping {name, eye, target, up, fov}",
-                  idx + 1, Q(q, s));
+                  idx + 1, TXT_Q(q, s));
     c->is_default = 1;
     snprintf(c->name, sizeof c->name, "default");
     return SW_OK;
   }
   if (n->type != YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "camera %zu: expected 'default' or a mapping, found "
-                "a list", idx + 1);
+    return perr(r, txt_node_line(n), SW_E_VALUE,
+                "camera %zu: expected 'default' or a mapping, found a list", idx + 1);
 
   /* 2. */
   if ((st = slot_keys(r, n, "camera", camera_keys, CAM_COUNT, CAMERA_KEY_LIST, kn, vn)) != SW_OK)
     return st;
   for (int k = CAM_NAME; k <= CAM_UP; k++)
     if (!vn[k])
-      return perr(r, node_line(n), SW_E_KEY, "camera %zu: missing key '%s'", idx + 1,
+      return perr(r, txt_node_line(n), SW_E_KEY, "camera %zu: missing key '%s'", idx + 1,
                   camera_keys[k]);
   if (vn[CAM_FOV] && vn[CAM_ORTHO])
-    return perr(r, node_line(kn[CAM_ORTHO]), SW_E_KEY,
+    return perr(r, txt_node_line(kn[CAM_ORTHO]), SW_E_KEY,
                 "camera %zu: fov and ortho exclude each other (fov on line %zu)", idx + 1,
-                node_line(kn[CAM_FOV]));
+                txt_node_line(kn[CAM_FOV]));
   if (!vn[CAM_FOV] && !vn[CAM_ORTHO])
-    return perr(r, node_line(n), SW_E_KEY,
+    return perr(r, txt_node_line(n), SW_E_KEY,
                 "camera %zu: missing key 'fov' (perspective) or 'ortho' (orthographic)", idx + 1);
 
   /* 3. */
   if ((st = scalar(r, vn[CAM_NAME], "camera name", &s)) != SW_OK) return st;
   if (!name_ok(s))
-    return perr(r, node_line(vn[CAM_NAME]), SW_E_VALUE, "camera name '%s' is not " NAME_RULE,
-                Q(q, s));
+    return perr(r, txt_node_line(vn[CAM_NAME]), SW_E_VALUE, "camera name '%s' is not " NAME_RULE,
+                TXT_Q(q, s));
   if (!strcmp(s, "default"))
-    return perr(r, node_line(vn[CAM_NAME]), SW_E_VALUE,
+    return perr(r, txt_node_line(vn[CAM_NAME]), SW_E_VALUE,
                 "camera name 'default' is tracegen's default framing (write the word default)");
   snprintf(c->name, sizeof c->name, "%s", s);
 
@@ -742,8 +675,8 @@ static sw_status read_camera(rd *r, const yaml_node_t *n, size_t idx, sw_camera 
   const char *fk = c->ortho ? "ortho" : "fov";
   if ((st = scalar(r, fv, fk, &s)) != SW_OK) return st;
   if (!read_double(s, &c->fov) || (c->ortho ? !(c->fov > 0) : !(c->fov > 0 && c->fov < 180)))
-    return perr(r, node_line(fv), SW_E_VALUE, "camera '%s': %s '%s' %s", c->name, fk, Q(q, s),
-                c->ortho ? "is not a view height > 0" : "is not in (0, 180) degrees");
+    return perr(r, txt_node_line(fv), SW_E_VALUE, "camera '%s': %s '%s' %s", c->name, fk,
+                TXT_Q(q, s), c->ortho ? "is not a view height > 0" : "is not in (0, 180) degrees");
 
   /* 5. */
   double f[3] = {c->target[0] - c->eye[0], c->target[1] - c->eye[1], c->target[2] - c->eye[2]};
@@ -751,9 +684,9 @@ static sw_status read_camera(rd *r, const yaml_node_t *n, size_t idx, sw_camera 
                  f[0] * c->up[1] - f[1] * c->up[0]};
   double nf = sqrt(dot3(f, f)), nu = sqrt(dot3(c->up, c->up)), nx = sqrt(dot3(x, x));
   if (!(nf > 0) || !isfinite(nf))
-    return perr(r, node_line(n), SW_E_VALUE, "camera '%s': eye and target coincide", c->name);
+    return perr(r, txt_node_line(n), SW_E_VALUE, "camera '%s': eye and target coincide", c->name);
   if (!(nx > 1e-12 * nf * nu) || !isfinite(nx))
-    return perr(r, node_line(vn[CAM_UP]), SW_E_VALUE,
+    return perr(r, txt_node_line(vn[CAM_UP]), SW_E_VALUE,
                 "camera '%s': up is parallel to the view direction (or zero)", c->name);
   return SW_OK;
 }
@@ -774,26 +707,26 @@ static sw_status read_cameras(rd *r, const yaml_node_t *n, sw_spec *s) {
     return SW_OK;
   }
   if (is_null(n))
-    return perr(r, node_line(n), SW_E_EMPTY, "camera: no level given (write default, a camera "
+    return perr(r, txt_node_line(n), SW_E_EMPTY, "camera: no level given (write default, a camera "
                 "or a list)");
   size_t count = n->type == YAML_SEQUENCE_NODE ? items(n) : 1;
-  if (count == 0) return perr(r, node_line(n), SW_E_EMPTY, "camera: empty list of levels");
+  if (count == 0) return perr(r, txt_node_line(n), SW_E_EMPTY, "camera: empty list of levels");
 
   /* 2. */
   s->camera = calloc(count, sizeof *s->camera);
   char **names = calloc(count, sizeof *names);
   size_t *lines = calloc(count, sizeof *lines);
   if (!s->camera || !names || !lines) {
-    st = perr(r, node_line(n), SW_E_NOMEM, "out of memory");
+    st = perr(r, txt_node_line(n), SW_E_NOMEM, "out of memory");
     goto done;
   }
   for (size_t i = 0; i < count; i++) {
     const yaml_node_t *it = n->type == YAML_SEQUENCE_NODE ? item(r, n, i) : n;
-    if (!it) { st = perr(r, node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
+    if (!it) { st = perr(r, txt_node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
     if ((st = read_camera(r, it, i, &s->camera[i])) != SW_OK) goto done;
     s->ncamera = i + 1;
     names[i] = s->camera[i].name;
-    lines[i] = node_line(it);
+    lines[i] = txt_node_line(it);
   }
 
   /* 3. */
@@ -842,24 +775,20 @@ static cs_status try_apply(const char *spec, cs_diag *d) {
 
 /* Read a depth D or a range D-E (0..CS_MAX_LEVELS-1) into [*lo, *hi]. */
 static sw_status read_range(rd *r, size_t line, const char *s, unsigned *lo, unsigned *hi) {
-  qbuf q;
-  const char *dash = strchr(s, '-');
-  size_t n = dash ? (size_t)(dash - s) : strlen(s);
-  uint64_t a = 0, b = 0;
-  int ra = read_uint_n(s, n, 0, &a);
-  int rb = dash ? read_uint(dash + 1, 0, &b) : ra;
-  if (!dash) b = a;
-  if (!ra || !rb)
-    return perr(r, line, SW_E_KEY, "levels: '%s' is not a depth D or a range D-E", Q(q, s));
-  if (ra == 2 || rb == 2 || a >= CS_MAX_LEVELS || b >= CS_MAX_LEVELS)
-    return perr(r, line, SW_E_VALUE, "levels: '%s': depths are 0..%d", Q(q, s),
+  txt_qbuf q;
+  switch (txt_read_range(s, CS_MAX_LEVELS, lo, hi, NULL, NULL)) {
+  case TXT_RANGE_OK:
+    return SW_OK;
+  case TXT_RANGE_FORM:
+    return perr(r, line, SW_E_KEY, "levels: '%s' is not a depth D or a range D-E", TXT_Q(q, s));
+  case TXT_RANGE_BIG:
+    return perr(r, line, SW_E_VALUE, "levels: '%s': depths are 0..%d", TXT_Q(q, s),
                 CS_MAX_LEVELS - 1);
-  if (b < a)
-    return perr(r, line, SW_E_VALUE, "levels: range '%s' is empty (write the low depth first)",
-                Q(q, s));
-  *lo = (unsigned)a;
-  *hi = (unsigned)b;
-  return SW_OK;
+  case TXT_RANGE_BACKWARD:
+    break;
+  }
+  return perr(r, line, SW_E_VALUE, "levels: range '%s' is empty (write the low depth first)",
+              TXT_Q(q, s));
 }
 
 /* Normalize one override value: lines and ways (suffixes) and the plain
@@ -871,7 +800,7 @@ static void override_norm(int k, const char *v, char *out, size_t cap) {
   int suffix = k == OV_LINES || k == OV_WAYS;
   if ((k == OV_LINES || k == OV_WAYS || k == OV_LINE_NODES || k == OV_TAG_BITS ||
        k == OV_DATA_BITS || k == OV_SEED) &&
-      read_uint(v, suffix, &x) == 1)
+      txt_read_uint(v, suffix, &x) == 1)
     snprintf(out, cap, "%llu", (unsigned long long)x);
   else if (k == OV_POLICY && (p = cs_policy_find(v)) != NULL)
     snprintf(out, cap, "%s", cs_policy_name(p));
@@ -896,11 +825,11 @@ static sw_status read_override(rd *r, const yaml_node_t *kn, const char *key,
   cs_diag d;
   cs_status cst;
   sw_status st;
-  qbuf q;
+  txt_qbuf q;
   size_t n;
 
   /* 1. */
-  if ((st = read_range(r, node_line(kn), key, lo, hi)) != SW_OK) return st;
+  if ((st = read_range(r, txt_node_line(kn), key, lo, hi)) != SW_OK) return st;
   if (*lo == *hi) n = (size_t)snprintf(spec, sizeof spec, "%u:", *lo);
   else n = (size_t)snprintf(spec, sizeof spec, "%u-%u:", *lo, *hi);
 
@@ -908,14 +837,14 @@ static sw_status read_override(rd *r, const yaml_node_t *kn, const char *key,
   if (vn->type == YAML_SCALAR_NODE) {
     if ((st = scalar(r, vn, "levels", &v)) != SW_OK) return st;
     if (strcmp(v, "bypass") && strcmp(v, "infinite"))
-      return perr(r, node_line(vn), SW_E_VALUE,
+      return perr(r, txt_node_line(vn), SW_E_VALUE,
                   "levels %s: '%s' is not bypass, infinite or a mapping of level keys", key,
-                  Q(q, v));
+                  TXT_Q(q, v));
     snprintf(spec + n, sizeof spec - n, "%s", v);
   } else if (vn->type != YAML_MAPPING_NODE) {
-    return perr(r, node_line(vn), SW_E_VALUE,
+    return perr(r, txt_node_line(vn), SW_E_VALUE,
                 "levels %s: expected bypass, infinite or a mapping of level keys, found a list",
-                Q(q, key));
+                TXT_Q(q, key));
   } else {
     /* 3. */
     char what[48];
@@ -928,28 +857,28 @@ static sw_status read_override(rd *r, const yaml_node_t *kn, const char *key,
       if (!ovn[k]) continue;
       if ((st = scalar(r, ovn[k], override_keys[k], &v)) != SW_OK) return st;
       if (strlen(v) > OVERRIDE_VALUE_MAX || strpbrk(v, ",=") || has_control(v)) {
-        qbuf qv;
-        return perr(r, node_line(ovn[k]), SW_E_VALUE, "levels %s: %s '%s' is not a valid value",
-                    Q(q, key), override_keys[k], Q(qv, v));
+        txt_qbuf qv;
+        return perr(r, txt_node_line(ovn[k]), SW_E_VALUE, "levels %s: %s '%s' is not a valid value",
+                    TXT_Q(q, key), override_keys[k], TXT_Q(qv, v));
       }
       override_norm(k, v, norm[k], sizeof norm[k]);
       snprintf(pair, sizeof pair, "%u-%u:%s=%s", *lo, *hi, override_keys[k], norm[k]);
       if ((cst = try_apply(pair, &d)) != CS_OK && cst != CS_E_GEOMETRY)
-        return perr(r, node_line(cst == CS_E_KEY ? okn[k] : ovn[k]), from_cs(cst),
+        return perr(r, txt_node_line(cst == CS_E_KEY ? okn[k] : ovn[k]), from_cs(cst),
                     "levels: %s", d.msg);
       n += (size_t)snprintf(spec + n, sizeof spec - n, "%s%s=%s", any ? "," : "",
                             override_keys[k], norm[k]);
       any = 1;
     }
     if (!any)
-      return perr(r, node_line(vn), SW_E_EMPTY, "levels %s: empty mapping (give level keys, "
-                  "bypass or infinite)", Q(q, key));
+      return perr(r, txt_node_line(vn), SW_E_EMPTY, "levels %s: empty mapping (give level keys, "
+                  "bypass or infinite)", TXT_Q(q, key));
   }
 
   /* 4. */
   if ((cst = try_apply(spec, &d)) != CS_OK)
-    return perr(r, node_line(kn), from_cs(cst), "levels: %s", d.msg);
-  if (!(*out = strdup(spec))) return perr(r, node_line(kn), SW_E_NOMEM, "out of memory");
+    return perr(r, txt_node_line(kn), from_cs(cst), "levels: %s", d.msg);
+  if (!(*out = strdup(spec))) return perr(r, txt_node_line(kn), SW_E_NOMEM, "out of memory");
   return SW_OK;
 }
 
@@ -958,15 +887,15 @@ static sw_status read_overrides(rd *r, const yaml_node_t *n, sw_spec *s) {
   size_t first[CS_MAX_LEVELS] = {0};   /* line where each depth was given */
   sw_status st;
   if (is_null(n))
-    return perr(r, node_line(n), SW_E_EMPTY, "levels: no override given");
+    return perr(r, txt_node_line(n), SW_E_EMPTY, "levels: no override given");
   if (n->type != YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE,
+    return perr(r, txt_node_line(n), SW_E_VALUE,
                 "levels: expected a mapping from depths to caches, as in \"0-3\": infinite");
   size_t count = (size_t)(n->data.mapping.pairs.top - n->data.mapping.pairs.start);
-  if (count == 0) return perr(r, node_line(n), SW_E_EMPTY, "levels: empty mapping");
+  if (count == 0) return perr(r, txt_node_line(n), SW_E_EMPTY, "levels: empty mapping");
   if (count > CS_MAX_LEVELS) count = CS_MAX_LEVELS; /* more must overlap: refused below */
   s->override_spec = calloc(count, sizeof *s->override_spec);
-  if (!s->override_spec) return perr(r, node_line(n), SW_E_NOMEM, "out of memory");
+  if (!s->override_spec) return perr(r, txt_node_line(n), SW_E_NOMEM, "out of memory");
   for (yaml_node_pair_t *pr = n->data.mapping.pairs.start; pr < n->data.mapping.pairs.top; pr++) {
     const yaml_node_t *k, *v;
     const char *key;
@@ -977,10 +906,10 @@ static sw_status read_overrides(rd *r, const yaml_node_t *n, sw_spec *s) {
     for (unsigned dd = lo; dd <= hi; dd++)
       if (first[dd]) {
         free(spec);
-        return perr(r, node_line(k), SW_E_KEY, "levels: depth %u given twice (first on line %zu)",
-                    dd, first[dd]);
+        return perr(r, txt_node_line(k), SW_E_KEY,
+                    "levels: depth %u given twice (first on line %zu)", dd, first[dd]);
       }
-    for (unsigned dd = lo; dd <= hi; dd++) first[dd] = node_line(k);
+    for (unsigned dd = lo; dd <= hi; dd++) first[dd] = txt_node_line(k);
     assert(s->noverride < count);
     s->override_spec[s->noverride++] = spec;
   }
@@ -1004,28 +933,29 @@ static sw_status read_strings(rd *r, const yaml_node_t *n, const char *what, sli
                                                  size_t)) {
   sw_status st;
   char buf[256];
-  if (is_null(n)) return perr(r, node_line(n), SW_E_EMPTY, "%s: nothing given", what);
+  if (is_null(n)) return perr(r, txt_node_line(n), SW_E_EMPTY, "%s: nothing given", what);
   if (n->type == YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "%s: expected a list, found a mapping", what);
+    return perr(r, txt_node_line(n), SW_E_VALUE, "%s: expected a list, found a mapping", what);
   size_t count = n->type == YAML_SEQUENCE_NODE ? items(n) : 1;
-  if (count == 0) return perr(r, node_line(n), SW_E_EMPTY, "%s: empty list", what);
+  if (count == 0) return perr(r, txt_node_line(n), SW_E_EMPTY, "%s: empty list", what);
   for (size_t i = 0; i < count; i++) {
     const yaml_node_t *it = n->type == YAML_SEQUENCE_NODE ? item(r, n, i) : n;
     const char *s;
-    if (!it) return perr(r, node_line(n), SW_E_SYNTAX, "broken list");
+    if (!it) return perr(r, txt_node_line(n), SW_E_SYNTAX, "broken list");
     if (it->type == YAML_SCALAR_NODE && is_null(it))
-      return perr(r, node_line(it), SW_E_VALUE, "%s: item %zu is empty", what, i + 1);
+      return perr(r, txt_node_line(it), SW_E_VALUE, "%s: item %zu is empty", what, i + 1);
     if ((st = scalar(r, it, what, &s)) != SW_OK) return st;
-    if ((st = check(r, node_line(it), s, buf, sizeof buf)) != SW_OK) return st;
-    if ((st = slist_push(r, l, buf, node_line(it))) != SW_OK) return st;
+    if ((st = check(r, txt_node_line(it), s, buf, sizeof buf)) != SW_OK) return st;
+    if ((st = slist_push(r, l, buf, txt_node_line(it))) != SW_OK) return st;
   }
   return SW_OK;
 }
 
 static sw_status check_response(rd *r, size_t line, const char *s, char *out, size_t cap) {
-  qbuf q;
+  txt_qbuf q;
   if (lookup(s, RESPONSES, NRESPONSES) < 0)
-    return perr(r, line, SW_E_VALUE, "unknown response '%s' (known: " RESPONSE_LIST ")", Q(q, s));
+    return perr(r, line, SW_E_VALUE, "unknown response '%s' (known: " RESPONSE_LIST ")",
+                TXT_Q(q, s));
   snprintf(out, cap, "%s", s);
   return SW_OK;
 }
@@ -1051,7 +981,7 @@ static int factor_known(const char *name) {
 ** bytes) and *is_int; advances *p. */
 static sw_status constraint_operand(rd *r, size_t line, const char *text, const char **p,
                                     char *out, int *is_int) {
-  qbuf q;
+  txt_qbuf q;
   const char *s = *p, *e = s;
   uint64_t v;
   if ((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || *s == '_') {
@@ -1065,21 +995,22 @@ static sw_status constraint_operand(rd *r, size_t line, const char *text, const 
     name[n] = 0;
     if ((size_t)(e - s) > SW_NAME_MAX || !factor_known(name))
       return perr(r, line, SW_E_VALUE, "constraint '%s': unknown factor '%s' (known: "
-                  FACTOR_LIST ")", Q(q, text), name);
+                  FACTOR_LIST ")", TXT_Q(q, text), name);
     snprintf(out, SW_NAME_MAX + 1, "%s", name);
     *is_int = 0;
   } else if (*s >= '0' && *s <= '9') {
     while ((*e >= '0' && *e <= '9') || *e == 'k' || *e == 'K' || *e == 'M') e++;
-    int rr = read_uint_n(s, (size_t)(e - s), 1, &v);
+    int rr = txt_read_uint_n(s, (size_t)(e - s), 1, &v);
     if (rr != 1)
-      return perr(r, line, SW_E_VALUE, "constraint '%s': '%.*s' is not an integer in "
-                  "0..2^64-1 (suffixes k, M)", Q(q, text), (int)((e - s) > QUOTE_MAX ? QUOTE_MAX
-                  : (e - s)), s);
+      return perr(r, line, SW_E_VALUE,
+                  "constraint '%s': '%.*s' is not an integer in "
+                  "0..2^64-1 (suffixes k, M)",
+                  TXT_Q(q, text), (int)((e - s) > TXT_QUOTE_MAX ? TXT_QUOTE_MAX : (e - s)), s);
     snprintf(out, SW_NAME_MAX + 1, "%llu", (unsigned long long)v);
     *is_int = 1;
   } else {
     return perr(r, line, SW_E_VALUE, "constraint '%s' is not 'A OP B' (A and B factors or "
-                "integers, OP one of < <= > >= == !=)", Q(q, text));
+                "integers, OP one of < <= > >= == !=)", TXT_Q(q, text));
   }
   *p = e;
   return SW_OK;
@@ -1094,7 +1025,7 @@ static sw_status constraint_operand(rd *r, size_t line, const char *text, const 
 **      numbers or two non-numeric factors. */
 static sw_status read_constraint(rd *r, size_t line, const char *text, sw_constraint *c) {
   static const char *const OPS[] = {"<=", ">=", "==", "!=", "<", ">"};
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   int li, ri;
   memset(c, 0, sizeof *c);
@@ -1103,7 +1034,7 @@ static sw_status read_constraint(rd *r, size_t line, const char *text, sw_constr
   for (const char *t = text; *t; t++) ctl |= *t != '\t' && ((unsigned char)*t < 0x20 || *t == 0x7f);
   if (strlen(text) >= sizeof c->text || ctl)
     return perr(r, line, SW_E_VALUE, "constraint '%s' is longer than %zu bytes or holds a "
-                "control byte", Q(q, text), sizeof c->text - 1);
+                "control byte", TXT_Q(q, text), sizeof c->text - 1);
   snprintf(c->text, sizeof c->text, "%s", text);
 
   /* 2. */
@@ -1119,10 +1050,10 @@ static sw_status read_constraint(rd *r, size_t line, const char *text, sw_constr
   size_t k = strspn(p, "<>=!~");
   if (k == 0)
     return perr(r, line, SW_E_VALUE, "constraint '%s': no operator after '%s' (use < <= > >= "
-                "== !=)", Q(q, text), c->lhs);
+                "== !=)", TXT_Q(q, text), c->lhs);
   if (op < 0 || k != oplen)
     return perr(r, line, SW_E_VALUE, "constraint '%s': bad operator '%.*s' (use < <= > >= == "
-                "!=)", Q(q, text), (int)(k > 8 ? 8 : k), p);
+                "!=)", TXT_Q(q, text), (int)(k > 8 ? 8 : k), p);
   snprintf(c->op, sizeof c->op, "%s", OPS[op]);
   p += oplen;
   while (*p == ' ' || *p == '\t') p++;
@@ -1130,19 +1061,19 @@ static sw_status read_constraint(rd *r, size_t line, const char *text, sw_constr
   while (*p == ' ' || *p == '\t') p++;
   if (*p)
     return perr(r, line, SW_E_VALUE, "constraint '%s': unexpected '%.10s' after the second "
-                "operand", Q(q, text), p);
+                "operand", TXT_Q(q, text), p);
 
   /* 3. */
   if (li && ri)
-    return perr(r, line, SW_E_VALUE, "constraint '%s' names no factor", Q(q, text));
+    return perr(r, line, SW_E_VALUE, "constraint '%s' names no factor", TXT_Q(q, text));
   int ln = li || numeric_factor(c->lhs), rn = ri || numeric_factor(c->rhs);
   if (op != 2 && op != 3 && (!ln || !rn))
     return perr(r, line, SW_E_VALUE, "constraint '%s': %s orders numbers only, and '%s' is not "
-                "a numeric factor (depth, tile, units, lines, ways, line_nodes)", Q(q, text),
+                "a numeric factor (depth, tile, units, lines, ways, line_nodes)", TXT_Q(q, text),
                 c->op, ln ? c->rhs : c->lhs);
   if (ln != rn)
     return perr(r, line, SW_E_VALUE, "constraint '%s' compares the numeric %s with the "
-                "non-numeric '%s'", Q(q, text), ln ? c->lhs : c->rhs, ln ? c->rhs : c->lhs);
+                "non-numeric '%s'", TXT_Q(q, text), ln ? c->lhs : c->rhs, ln ? c->rhs : c->lhs);
   return SW_OK;
 }
 
@@ -1151,33 +1082,34 @@ static sw_status read_constraint(rd *r, size_t line, const char *text, sw_constr
 static sw_status read_constraints(rd *r, const yaml_node_t *n, sw_spec *s) {
   sw_status st = SW_OK;
   slist norm = {0};
-  qbuf q;
-  if (is_null(n)) return perr(r, node_line(n), SW_E_EMPTY, "constraints: nothing given");
+  txt_qbuf q;
+  if (is_null(n)) return perr(r, txt_node_line(n), SW_E_EMPTY, "constraints: nothing given");
   if (n->type == YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "constraints: expected a list of \"A OP B\", found "
+    return perr(r, txt_node_line(n), SW_E_VALUE,
+                "constraints: expected a list of \"A OP B\", found "
                 "a mapping");
   size_t count = n->type == YAML_SEQUENCE_NODE ? items(n) : 1;
-  if (count == 0) return perr(r, node_line(n), SW_E_EMPTY, "constraints: empty list");
+  if (count == 0) return perr(r, txt_node_line(n), SW_E_EMPTY, "constraints: empty list");
   s->constraints = calloc(count, sizeof *s->constraints);
-  if (!s->constraints) return perr(r, node_line(n), SW_E_NOMEM, "out of memory");
+  if (!s->constraints) return perr(r, txt_node_line(n), SW_E_NOMEM, "out of memory");
   for (size_t i = 0; i < count; i++) {
     const yaml_node_t *it = n->type == YAML_SEQUENCE_NODE ? item(r, n, i) : n;
     const char *text;
     char buf[3 * SW_NAME_MAX + 8];
-    if (!it) { st = perr(r, node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
+    if (!it) { st = perr(r, txt_node_line(n), SW_E_SYNTAX, "broken list"); goto done; }
     if ((st = scalar(r, it, "constraints", &text)) != SW_OK) goto done;
     sw_constraint *c = &s->constraints[i];
-    if ((st = read_constraint(r, node_line(it), text, c)) != SW_OK) goto done;
+    if ((st = read_constraint(r, txt_node_line(it), text, c)) != SW_OK) goto done;
     s->nconstraints = i + 1;
     snprintf(buf, sizeof buf, "%s %s %s", c->lhs, c->op, c->rhs);
-    if ((st = slist_push(r, &norm, buf, node_line(it))) != SW_OK) goto done;
+    if ((st = slist_push(r, &norm, buf, txt_node_line(it))) != SW_OK) goto done;
   }
   size_t dup = 0, first = 0;
   int f = find_dup(norm.v, norm.line, norm.n, &dup, &first);
   if (f < 0) st = perr(r, 1, SW_E_NOMEM, "out of memory");
   else if (f)
     st = perr(r, norm.line[dup], SW_E_VALUE, "constraint '%s' given twice (first on line %zu)",
-              Q(q, s->constraints[dup].text), norm.line[first]);
+              TXT_Q(q, s->constraints[dup].text), norm.line[first]);
 done:
   slist_free(&norm);
   return st;
@@ -1211,16 +1143,16 @@ static sw_status read_trace(rd *r, const yaml_node_t *kt, const yaml_node_t *n,
                             sw_spec *s) {
   const yaml_node_t *kn[TR_COUNT], *vn[TR_COUNT];
   const char *v;
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   /* 1. */
   if (is_null(n) || n->type != YAML_MAPPING_NODE)
-    return perr(r, node_line(n), SW_E_VALUE, "trace: expected a mapping of trace factors "
-                "(scene: ..., depth: ...), found %s", is_null(n) ? "nothing" : kind_name(n));
+    return perr(r, txt_node_line(n), SW_E_VALUE, "trace: expected a mapping of trace factors "
+                "(scene: ..., depth: ...), found %s", is_null(n) ? "nothing" : txt_kind_name(n));
   if ((st = slot_keys(r, n, "trace", trace_keys, TR_COUNT, TRACE_KEY_LIST, kn, vn)) != SW_OK)
     return st;
   if (!vn[SW_T_SCENE])
-    return perr(r, node_line(kt), SW_E_KEY, "trace: missing key 'scene' (it has no default)");
+    return perr(r, txt_node_line(kt), SW_E_KEY, "trace: missing key 'scene' (it has no default)");
   /* 2. */
   for (int f = 0; f < SW_T_NTRACE; f++) {
     if (vn[f]) st = read_factor(r, trace_names[f], vn[f], trace_readers[f], &s->trace[f]);
@@ -1232,13 +1164,13 @@ static sw_status read_trace(rd *r, const yaml_node_t *kt, const yaml_node_t *n,
   /* 4. */
   if (vn[TR_SOLID]) {
     if (vn[TR_SOLID]->type != YAML_SCALAR_NODE)
-      return perr(r, node_line(vn[TR_SOLID]), SW_E_VALUE,
+      return perr(r, txt_node_line(vn[TR_SOLID]), SW_E_VALUE,
                   "solid: expected true or false, found a %s (solid is not a factor)",
-                  kind_name(vn[TR_SOLID]));
+                  txt_kind_name(vn[TR_SOLID]));
     if ((st = scalar(r, vn[TR_SOLID], "solid", &v)) != SW_OK) return st;
     if (!read_bool(v, &s->solid))
-      return perr(r, node_line(vn[TR_SOLID]), SW_E_VALUE, "solid: '%s' is not true or false",
-                  Q(q, v));
+      return perr(r, txt_node_line(vn[TR_SOLID]), SW_E_VALUE, "solid: '%s' is not true or false",
+                  TXT_Q(q, v));
   }
   return SW_OK;
 }
@@ -1255,8 +1187,8 @@ static sw_status read_cache(rd *r, const yaml_node_t *n, sw_spec *s) {
   sw_status st;
   if (n) {
     if (is_null(n) || n->type != YAML_MAPPING_NODE)
-      return perr(r, node_line(n), SW_E_VALUE, "cache: expected a mapping of cache factors "
-                  "(preset: ..., lines: ...), found %s", is_null(n) ? "nothing" : kind_name(n));
+      return perr(r, txt_node_line(n), SW_E_VALUE, "cache: expected a mapping of cache factors "
+                  "(preset: ..., lines: ...), found %s", is_null(n) ? "nothing" : txt_kind_name(n));
     if ((st = slot_keys(r, n, "cache", cache_keys, CA_COUNT, CACHE_KEY_LIST, kn, vn)) != SW_OK)
       return st;
   }
@@ -1284,25 +1216,26 @@ static sw_status read_document(rd *r, sw_spec *s) {
   const yaml_node_t *kn[RT_COUNT], *vn[RT_COUNT];
   yaml_node_t *root = yaml_document_get_root_node(&r->doc);
   const char *v;
-  qbuf q;
+  txt_qbuf q;
   sw_status st;
   /* 1. */
   if (!root)
     return perr(r, 1, SW_E_SYNTAX, "empty document (expected a mapping with name and trace)");
   if (root->type != YAML_MAPPING_NODE)
-    return perr(r, node_line(root), SW_E_VALUE, "expected a mapping with name and trace, found "
-                "a %s", kind_name(root));
+    return perr(r, txt_node_line(root), SW_E_VALUE, "expected a mapping with name and trace, found "
+                "a %s", txt_kind_name(root));
   if ((st = slot_keys(r, root, "", root_keys, RT_COUNT, ROOT_KEY_LIST, kn, vn)) != SW_OK)
     return st;
   /* 2. */
-  if (!vn[RT_NAME]) return perr(r, node_line(root), SW_E_KEY, "missing key 'name'");
+  if (!vn[RT_NAME]) return perr(r, txt_node_line(root), SW_E_KEY, "missing key 'name'");
   if ((st = scalar(r, vn[RT_NAME], "name", &v)) != SW_OK) return st;
   if (!name_ok(v))
-    return perr(r, node_line(vn[RT_NAME]), SW_E_VALUE, "name '%s' is not " NAME_RULE, Q(q, v));
+    return perr(r, txt_node_line(vn[RT_NAME]), SW_E_VALUE, "name '%s' is not " NAME_RULE,
+                TXT_Q(q, v));
   snprintf(s->name, sizeof s->name, "%s", v);
   /* 3. */
   if (!vn[RT_TRACE])
-    return perr(r, node_line(root), SW_E_KEY, "missing key 'trace' (at least trace: {scene: "
+    return perr(r, txt_node_line(root), SW_E_KEY, "missing key 'trace' (at least trace: {scene: "
                 "...})");
   if ((st = read_trace(r, kn[RT_TRACE], vn[RT_TRACE], s)) != SW_OK) return st;
   if ((st = read_cache(r, vn[RT_CACHE], s)) != SW_OK) return st;
@@ -1355,74 +1288,24 @@ static int spec_ok(const sw_spec *s) {
 }
 #endif
 
-/* The line of byte `off` of text. */
-static size_t offset_line(const char *text, size_t len, size_t off) {
-  size_t line = 1;
-  for (size_t i = 0; i < off && i < len; i++) line += text[i] == '\n';
-  return line;
-}
-
-/* A libyaml failure as a diag. */
-static sw_status yaml_error(rd *r, const yaml_parser_t *ps, const char *text, size_t len) {
-  const char *problem = ps->problem ? ps->problem : "malformed input";
-  if (ps->error == YAML_MEMORY_ERROR) return perr(r, 1, SW_E_NOMEM, "out of memory");
-  if (ps->error == YAML_READER_ERROR)
-    return perr(r, offset_line(text, len, ps->problem_offset), SW_E_SYNTAX, "syntax error: %s",
-                problem);
-  if (ps->context)
-    return perr(r, ps->problem_mark.line + 1, SW_E_SYNTAX, "syntax error: %s (%s on line %zu)",
-                problem, ps->context, ps->context_mark.line + 1);
-  return perr(r, ps->problem_mark.line + 1, SW_E_SYNTAX, "syntax error: %s", problem);
-}
-
-/* Check the nesting and the anchors of text on libyaml's event stream
-** (SW_SPEC_MAX_NESTING, SW_SPEC_MAX_ANCHORS).  A syntax error found here
-** is reported as the loader would report it. */
-static sw_status check_events(rd *r, const char *text, size_t len) {
-  yaml_parser_t ps;
-  yaml_event_t ev;
-  sw_status st = SW_OK;
-  int depth = 0;
-  size_t anchors = 0;
-  if (!yaml_parser_initialize(&ps)) return perr(r, 1, SW_E_NOMEM, "out of memory");
-  yaml_parser_set_input_string(&ps, (const unsigned char *)text, len);
-  for (;;) {
-    if (!yaml_parser_parse(&ps, &ev)) {
-      st = yaml_error(r, &ps, text, len);
-      break;
-    }
-    yaml_event_type_t type = ev.type;
-    const yaml_char_t *anchor = type == YAML_SCALAR_EVENT           ? ev.data.scalar.anchor
-                                : type == YAML_SEQUENCE_START_EVENT ? ev.data.sequence_start.anchor
-                                : type == YAML_MAPPING_START_EVENT  ? ev.data.mapping_start.anchor
-                                                                    : NULL;
-    if (type == YAML_SEQUENCE_START_EVENT || type == YAML_MAPPING_START_EVENT) {
-      if (++depth > SW_SPEC_MAX_NESTING)
-        st = perr(r, ev.start_mark.line + 1, SW_E_SYNTAX,
-                  "lists and mappings nested more than %d deep (a sweep file nests 5)",
-                  SW_SPEC_MAX_NESTING);
-    } else if (type == YAML_SEQUENCE_END_EVENT || type == YAML_MAPPING_END_EVENT) {
-      depth--;
-    }
-    if (anchor && ++anchors > SW_SPEC_MAX_ANCHORS)
-      st = perr(r, ev.start_mark.line + 1, SW_E_VALUE, "more than %d anchors (&name)",
-                SW_SPEC_MAX_ANCHORS);
-    yaml_event_delete(&ev);
-    if (st != SW_OK || type == YAML_STREAM_END_EVENT) break;
-  }
-  yaml_parser_delete(&ps);
-  return st;
-}
+/* What a sweep file may hold of YAML (txt_yaml_load). */
+static const txt_yaml_rules sweep_rules = {
+  .max_nesting = SW_SPEC_MAX_NESTING,
+  .max_anchors = SW_SPEC_MAX_ANCHORS,
+  .nest_note = "a sweep file nests 5",
+  .second_note = "a sweep file holds one",
+};
 
 /* Parse text.  Steps:
 **   1. check the arguments and the size; set up the message prefix;
-**   2. check nesting and anchors on the event stream;
-**   3. load the first YAML document, and refuse a second one;
+**   2. check nesting and anchors on the event stream, and
+**   3. load the first YAML document, and refuse a second one (both by
+**      txt_yaml_load);
 **   4. read the document into a new spec; on failure free it. */
 sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec **out,
                         sw_diag *diag) {
   rd r;
-  yaml_parser_t ps;
+  txt_err e;
   sw_status st;
   sw_spec *s = NULL;
 
@@ -1433,7 +1316,7 @@ sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec 
   if (!name) name = "<sweep>";
   memset(&r, 0, sizeof r);
   r.diag = diag;
-  clean(r.file, name, FILE_MAX);
+  txt_clean(r.file, name, FILE_MAX);
   if (strlen(name) >= sizeof s->path)
     return sw_fail(diag, SW_E_ARG, "%s: file name longer than %zu bytes", r.file,
                 sizeof s->path - 1);
@@ -1441,27 +1324,9 @@ sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec 
     return sw_fail(diag, SW_E_VALUE, "%s: larger than the %zu MiB a sweep file may be", r.file,
                 SW_SPEC_MAX_BYTES >> 20);
 
-  /* 2. */
-  if ((st = check_events(&r, text, len)) != SW_OK) return st;
-
-  /* 3. */
-  if (!yaml_parser_initialize(&ps)) return sw_fail(diag, SW_E_NOMEM, "%s: out of memory", r.file);
-  yaml_parser_set_input_string(&ps, (const unsigned char *)text, len);
-  if (!yaml_parser_load(&ps, &r.doc)) {
-    st = yaml_error(&r, &ps, text, len);
-    yaml_parser_delete(&ps);
+  /* 2, 3. */
+  if ((st = from_txt(&r, txt_yaml_load(text, len, &sweep_rules, &r.doc, &e), &e)) != SW_OK)
     return st;
-  }
-  yaml_document_t more;
-  if (!yaml_parser_load(&ps, &more)) {
-    st = yaml_error(&r, &ps, text, len);
-    goto done;
-  }
-  yaml_node_t *extra = yaml_document_get_root_node(&more);
-  if (extra)
-    st = perr(&r, node_line(extra), SW_E_SYNTAX, "a second YAML document (a sweep file holds one)");
-  yaml_document_delete(&more);
-  if (st != SW_OK) goto done;
 
   /* 4. */
   s = calloc(1, sizeof *s);
@@ -1479,7 +1344,6 @@ sw_status sw_spec_parse(const char *text, size_t len, const char *name, sw_spec 
   }
 done:
   yaml_document_delete(&r.doc);
-  yaml_parser_delete(&ps);
   return st;
 }
 
@@ -1487,7 +1351,7 @@ sw_status sw_spec_load(const char *path, sw_spec **out, sw_diag *diag) {
   char eb[128], pb[FILE_MAX + 4];
   if (out) *out = NULL;
   if (!path || !out) return sw_fail(diag, SW_E_ARG, "no path or output given");
-  clean(pb, path, FILE_MAX);
+  txt_clean(pb, path, FILE_MAX);
   char *buf;
   size_t len;
   fmt_error fe;

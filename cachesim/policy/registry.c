@@ -7,7 +7,10 @@
 ** which both declares it and enters it in the table; nothing else in
 ** cachesim names a policy.  Lookups are by name, case-insensitive.  The
 ** first entry, LRU, is the default of a level that names no policy.
+** cs_policy_names() lists the names for the messages of the config and
+** sweep file readers that refuse an unknown policy.
 */
+#include <stdio.h>
 #include <strings.h>
 
 #include "cs_internal.h"
@@ -46,3 +49,13 @@ const cs_policy_ops *cs_policy_find(const char *name) {
 
 const char *cs_policy_name(const cs_policy_ops *p) { return p ? p->name : "lru"; }
 const char *cs_policy_summary(const cs_policy_ops *p) { return p ? p->summary : ""; }
+
+void cs_policy_names(char *buf, size_t cap) {
+  size_t n = 0;
+  buf[0] = 0;
+  for (size_t i = 0; cs_policy_at(i) && n + 1 < cap; i++) {
+    int k = snprintf(buf + n, cap - n, "%s%s", i ? ", " : "", cs_policy_name(cs_policy_at(i)));
+    if (k < 0) break;
+    n += (size_t)k;
+  }
+}
