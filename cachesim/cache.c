@@ -42,11 +42,12 @@ cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
   size_t set_bytes = ops->set_state * ((ops->flags & CS_POL_SET_PER_WAY) ? ways : 1);
   c->tag = malloc(slots * sizeof *c->tag);
   c->fill = calloc(sets, sizeof *c->fill);
+  c->last = calloc(sets, sizeof *c->last);
   c->line_state = calloc(slots * ops->line_state + 1, 1);
   c->set_state = calloc(sets * set_bytes + 1, 1);
   c->cache_state = calloc(ops->cache_state + 1, 1);
   if (ways > CS_LINEAR_WAYS) c->where = cs_map_create(slots);
-  if (!c->tag || !c->fill || !c->line_state || !c->set_state || !c->cache_state ||
+  if (!c->tag || !c->fill || !c->last || !c->line_state || !c->set_state || !c->cache_state ||
       (ways > CS_LINEAR_WAYS && !c->where)) {
     cs_cache_free(c);
     return CS_E_NOMEM;
@@ -61,6 +62,7 @@ void cs_cache_free(cs_cache *c) {
   if (!c) return;
   free(c->tag);
   free(c->fill);
+  free(c->last);
   free(c->line_state);
   free(c->set_state);
   free(c->cache_state);

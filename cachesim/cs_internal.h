@@ -113,6 +113,7 @@ typedef struct cs_cache {
   uint8_t *cache_state;          /* [ops->cache_state] */
   cs_map *where;                 /* line -> slot, when ways > CS_LINEAR_WAYS */
   uint64_t *fill;                /* [sets] valid ways of each set */
+  uint32_t *last;                /* [sets] the way last hit or filled */
   uint64_t rng;                  /* state of the seeded generator */
   uint64_t clock;                /* accesses so far (policies may use it) */
   uint64_t hits, misses;         /* counters */

@@ -16,8 +16,12 @@
 ** otherwise next may be NULL and nu is 0.
 **
 ** The loop, per access k of lines[0..n):
-**   1. find the set, and the way holding the line: a linear scan of the
-**      set's tags when ways <= CS_LINEAR_WAYS, else the `where` map;
+**   1. find the set, and the way holding the line: first the way the set
+**      last hit or filled (octree reads come back to what was just read,
+**      so this is where most hits are, and it saves the scan's
+**      mispredicted exit), then a linear scan of the set's tags when ways
+**      <= CS_LINEAR_WAYS, else the `where` map.  The order of the search
+**      changes no outcome;
 **   2. on a hit, count it and call pol_hit;
 **   3. on a miss, count it; take the set's next empty way if there is one
 **      (so every policy fills empty ways first, in way order: the property
@@ -35,7 +39,10 @@ static inline int pol_one(cs_cache *c, const uint64_t line, const uint64_t nu) {
   const uint64_t set = cs_cache_set(c, line);    /* 1 */
   uint64_t *tag = c->tag + set * ways;
   uint64_t way = ways;
-  if (ways <= CS_LINEAR_WAYS) {
+  const uint32_t guess = c->last[set];
+  if (tag[guess] == line) {
+    way = guess;                       /* the set's last way: most hits */
+  } else if (ways <= CS_LINEAR_WAYS) {
     for (uint64_t w = 0; w < ways; w++)
       if (tag[w] == line) { way = w; break; }
   } else {
@@ -43,6 +50,7 @@ static inline int pol_one(cs_cache *c, const uint64_t line, const uint64_t nu) {
     if (slot) way = *slot - set * ways;
   }
   if (way < ways) {                              /* 2 */
+    c->last[set] = (uint32_t)way;
     pol_hit(c, set, way, nu);
     return 1;
   }
@@ -59,6 +67,7 @@ static inline int pol_one(cs_cache *c, const uint64_t line, const uint64_t nu) {
     assert(slot);
     (void)slot;
   }
+  c->last[set] = (uint32_t)way;
   pol_fill(c, set, way, nu);
   return 0;
 }
