@@ -18,6 +18,6 @@ target_link_libraries(octrace_sw
   PRIVATE octrace_warnings octrace_txt PkgConfig::YAML PkgConfig::XXHASH m)
 
 add_executable(sweep sweep.c)
-target_link_libraries(sweep PRIVATE octrace_sw octrace_warnings Threads::Threads)
+target_link_libraries(sweep PRIVATE octrace_sw octrace_warnings Threads::Threads m)
 # `sweep analyze` finds analyze.py in the source tree.
 target_compile_definitions(sweep PRIVATE OCTRACE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

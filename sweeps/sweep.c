@@ -39,6 +39,7 @@
 #include <fcntl.h>
 #include <inttypes.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
@@ -502,10 +503,12 @@ static int cmd_plan(const opts *o) {
     tr_cached += (size_t)have;
     rays += p->traces[i].est_rays;
     unsigned depth = (unsigned)strtoul(p->traces[i].level[SW_T_DEPTH], NULL, 10);
-    /* About 3 reads per ray at 0.15 B each, and 6 Mrays/s with the trace
-    ** (bunny, depth 10, results/bench/tracegen.md); reads grow with depth. */
-    double reads = (double)p->traces[i].est_rays * 0.3 * depth;
-    est_bytes += reads * 0.15;
+    /* Reads per ray and trace bytes per read as measured on the thesis
+    ** design (results/thesis: 2.1 reads a ray at depth 5 to 3.0 at 10) and
+    ** results/accuracy/depth.md (0.008 B a read at depth 5, about 1.8x per
+    ** depth); 6 Mrays/s with the trace (results/bench/tracegen.md). */
+    double reads = (double)p->traces[i].est_rays * (1.1 + 0.19 * depth);
+    est_bytes += reads * 0.008 * pow(1.8, (double)depth - 5.0);
     if (!have) { rays_todo += p->traces[i].est_rays; est_s += (double)p->traces[i].est_rays / 6e6; }
     est_s += reads / 50e6;       /* simulation, per trace batch */
   }
