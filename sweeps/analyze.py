@@ -758,6 +758,39 @@ def fig_tile(tot, outdir, notes):
             "scene, over the other factors.")
 
 
+def fig_policy_ways(tot, outdir, notes):
+    """Associativity and policy: OsM reads against ways, one line per
+    policy (OPT, when present, is the bound), one panel per line size."""
+    t = not_naive(tot)
+    if t.empty:
+        raise Skip("no total row of a config with a cache.")
+    if "ways" not in t.columns or t["ways"].nunique() < 2:
+        raise Skip("ways has one level.")
+    ways = sorted_levels(t["ways"])
+    pos = {v: i for i, v in enumerate(ways)}
+    sizes = sorted_levels(t["line_nodes"]) if "line_nodes" in t.columns else [None]
+    fig, axes = panels(len(sizes))
+    for ax, ln in zip(axes, sizes):
+        g0 = t if ln is None else t[t["line_nodes"] == ln]
+        for k, g in sorted_groups(g0, ["policy"]):
+            o = g.groupby("ways")["osm_reads"].apply(gmean)
+            ks = sorted(o.index, key=lambda v: pos[v])
+            style = "k--" if str(k) == "opt" else "-"
+            ax.plot([pos[v] for v in ks], [o[v] for v in ks], style, marker="o",
+                    label=str(k))
+        ax.set_xticks(range(len(ways)))
+        ax.set_xticklabels([str(v) for v in ways])
+        ax.set_xlabel("ways")
+        ax.set_ylabel("OsM reads")
+        if ln is not None:
+            ax.set_title("%s-node lines" % ln, fontsize=9)
+        ax.legend(fontsize=7)
+    save_figure(fig, outdir, "policy_ways")
+    return ("OsM reads (geometric mean over the other factors) against the "
+            "associativity, one line per replacement policy (OPT dashed: the "
+            "bound), one panel per line size.")
+
+
 def fig_per_level(lv, outdir, notes):
     """Hit rate per level at depths 8, 9 and 10, one panel per depth."""
     present = sorted(lv["depth"].unique())
@@ -1071,6 +1104,7 @@ def main(argv):
     jobs = [("osm_reads_naive_vs_proposed", lambda: fig_osm_reads(tot, outdir, notes)),
             ("hit_rate_by_depth", lambda: fig_hit_by_depth(tot, outdir, notes)),
             ("tile_effect", lambda: fig_tile(tot, outdir, notes)),
+            ("policy_ways", lambda: fig_policy_ways(tot, outdir, notes)),
             ("hit_rate_per_level", lambda: fig_per_level(lv, outdir, notes)),
             ("reads_per_node", lambda: fig_reads_per_node(lv_all, outdir, notes)),
             ("hit_rate_vs_cache_size",
