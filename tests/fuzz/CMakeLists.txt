@@ -7,6 +7,7 @@
 #   fuzz_vdb      scene reader, formats/voxel (fuzz_vdb.c)
 #   fuzz_config   cachesim's config files, --level specs, presets (fuzz_config.c)
 #   fuzz_spec     sweep files (fuzz_spec.c)
+#   fuzz_results  sweep results files: load, repair, merge (fuzz_results.c)
 #
 # octrace_fuzz(NAME SOURCES LIBRARY CORPUS...) builds NAME_replay (SOURCES,
 # a ;-list, + replay.c, a plain main) in build/tests and registers it with
@@ -42,6 +43,7 @@ octrace_fuzz(fuzz_trace fuzz_trace.c octrace_fmt ${corpus}/trace ${CMAKE_SOURCE_
 octrace_fuzz(fuzz_records fuzz_trace.c octrace_fmt ${corpus}/records)
 octrace_fuzz(fuzz_config fuzz_config.c octrace_cs ${corpus}/config)
 octrace_fuzz(fuzz_spec fuzz_spec.c octrace_sw ${corpus}/spec ${CMAKE_SOURCE_DIR}/tests/golden/sweep)
+octrace_fuzz(fuzz_results fuzz_results.c octrace_sw ${corpus}/results)
 if(TARGET octrace_img)
   octrace_fuzz(fuzz_exr fuzz_exr.c octrace_img ${corpus}/exr)
 endif()
