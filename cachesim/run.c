@@ -33,24 +33,35 @@
 **                 are computed anyway (for the 3C split): misses read off
 **                 the histogram.
 **
+**     Two or more set-associative LRU levels on one stream share one
+**     all-associativity pass instead (group_aa; reported as `simulated`).
+**     With --sample, a stream of a level whose footprint is large keeps
+**     only the lines whose hash is under the rate, and its caches are
+**     scaled to it (SHARDS), with 4 disjoint replicates for the error.
+**
 ** The pass, for each unit in turn (caches are private, so units are
 ** independent; each consumer's cache is reset between units):
 **   1. if a consumer needs next-use times (OPT), walk the unit's chunks
 **      backwards once and build each such stream's next-use table;
-**   2. decode each chunk of the unit, split its codes into the streams
-**      (collapsing repeats), and count reads per depth;
-**   3. run the chunk's jobs on the worker threads: each stream's stack
-**      distances (if needed), then each consumer's cache over its stream;
-**   4. at the unit's end, check the per-depth counts against the footer,
-**      and turn the counters into the unit's rows (3C from the histogram).
+**   2. decode each chunk of the unit and split its codes, CS_BLOCK at a
+**      time, into the streams (cutting runs, sampling), counting reads
+**      per depth;
+**   3. run the block's jobs on the thread pool: each stream's stack
+**      distances (if needed) and all-associativity pass, and each
+**      consumer's cache over its stream;
+**   4. at the unit's end, check the per-depth counts and footprints
+**      against the footer, and turn the counters into the unit's rows (3C
+**      from the histogram).
 ** When no level needs a stream (every level of every config decided from
 ** the footer, as for `naive`), steps 1-3 are skipped: the trace's chunks
-** are not even read.
-** Finally the rows of every unit are summed into the CS_UNIT_ALL rows.
+** are not even read.  Then the rows of every unit are summed into the
+** CS_UNIT_ALL rows, and each config with a shared L2 gets its L2 replay
+** (l2_pass: the private caches again, read by read, round-robin by ray).
 **
-** Memory is the caches, one chunk's streams (8 bytes per read), the stack
-** distance state (about 24 bytes per distinct line) and, for OPT only, 8
-** bytes per collapsed read of the unit's OPT streams.
+** Memory is the caches, one block's streams (8 bytes per read), the stack
+** distance state (about 30 bytes per distinct line), the all-associativity
+** stacks (2^(k+1) * ways * 8 bytes, mapped as touched) and, for OPT only,
+** 8 bytes per collapsed read of the unit's OPT streams.
 */
 #include "cs_internal.h"
 
@@ -1305,6 +1316,28 @@ static void runner_free(runner *R) {
   free(R->unit_rows);
 }
 
+/* Invariants at a unit's end (checked under assert): every replayed cache
+** saw exactly its stream's cut reads, every histogram counts each of its
+** stream's reads once, and no replicate of a sample holds more reads than
+** the sample. */
+#ifndef NDEBUG
+static int unit_invariants(const runner *R) {
+  for (size_t i = 0; i < R->ncons; i++) {
+    const consumer *c = &R->cons[i];
+    if (c->cache && c->cache->hits + c->cache->misses != R->streams[c->stream].kept) return 0;
+  }
+  for (size_t i = 0; i < R->nstreams; i++) {
+    const stream *s = &R->streams[i];
+    uint64_t h = s->cold;
+    for (uint64_t k = 0; k < s->hist_len; k++) h += s->hist[k];
+    if (s->sd && h != s->kept) return 0;
+    for (int g = 0; g < CS_SAMPLE_GROUPS; g++)
+      if (s->rep[g] >= 0 && R->streams[s->rep[g]].kept > s->kept) return 0;
+  }
+  return 1;
+}
+#endif
+
 /* Reset every consumer's cache for a new unit. */
 static cs_status reset_caches(runner *R) {
   for (size_t i = 0; i < R->ncons; i++) {
@@ -1459,6 +1492,7 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
                      us->level_footprint[s->level]);
     }
     if (st) break;
+    assert(unit_invariants(&R));
     unit_rows(&R, u);
     for (size_t i = 0; i < n * R.levels && !st; i++) {
       const cs_result *row = &R.unit_rows[i];
