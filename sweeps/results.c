@@ -116,14 +116,20 @@ static int line_point(const char *line, uint64_t *key, unsigned long *rows) {
   return !*end && *rows > 0;
 }
 
-typedef struct pcount { uint64_t key; unsigned long want, got; } pcount;
+typedef struct pcount {
+  uint64_t key;                  /* the point */
+  unsigned long want;            /* its point_rows */
+  unsigned long got;             /* rows found */
+  int mixed;                     /* its rows disagree on point_rows */
+} pcount;
 
 static int pc_cmp(const void *a, const void *b) {
   uint64_t x = ((const pcount *)a)->key, y = ((const pcount *)b)->key;
   return x < y ? -1 : x > y;
 }
 
-/* Count the rows of each point of the lines in buf[0..n): a sorted array. */
+/* Count the rows of each point of the lines in buf[0..n): a sorted array.
+** A point is complete when it has as many rows as they all say. */
 static pcount *count_points(char **lines, size_t nl, size_t *np) {
   pcount *v = malloc((nl + 1) * sizeof *v);
   if (!v) return NULL;
@@ -132,12 +138,16 @@ static pcount *count_points(char **lines, size_t nl, size_t *np) {
     uint64_t key;
     unsigned long rows;
     if (!line_point(lines[i], &key, &rows)) continue;
-    v[k++] = (pcount){key, rows, 1};
+    v[k++] = (pcount){key, rows, 1, 0};
   }
   qsort(v, k, sizeof *v, pc_cmp);
   size_t m = 0;
   for (size_t i = 0; i < k; i++) {
-    if (m && v[m - 1].key == v[i].key) { v[m - 1].got++; continue; }
+    if (m && v[m - 1].key == v[i].key) {
+      v[m - 1].got++;
+      v[m - 1].mixed |= v[m - 1].want != v[i].want;
+      continue;
+    }
     v[m++] = v[i];
   }
   *np = m;
@@ -145,7 +155,7 @@ static pcount *count_points(char **lines, size_t nl, size_t *np) {
 }
 
 static const pcount *find_point(const pcount *v, size_t n, uint64_t key) {
-  pcount k = {key, 0, 0};
+  pcount k = {key, 0, 0, 0};
   return bsearch(&k, v, n, sizeof *v, pc_cmp);
 }
 
@@ -179,6 +189,7 @@ static char **split_lines(char *buf, size_t len, size_t *nl, int *partial) {
     char *nlp = memchr(p, '\n', (size_t)(end - p));
     if (!nlp) { *partial = 1; break; }
     *nlp = 0;
+    if (memchr(p, 0, (size_t)(nlp - p))) *p = 0;   /* a NUL inside: malformed */
     if (n == cap) {
       char **q = realloc(v, 2 * cap * sizeof *v);
       if (!q) { free(v); return NULL; }
@@ -232,11 +243,11 @@ sw_status sw_results_load(const char *path, int repair, uint64_t **done, size_t 
     uint64_t key;
     unsigned long rows;
     const pcount *c = line_point(lines[i], &key, &rows) ? find_point(pc, np, key) : NULL;
-    keep[i] = c && c->got == c->want && rows == c->want;
+    keep[i] = c && !c->mixed && c->got == c->want && rows == c->want;
     if (!keep[i]) bad++;
   }
   for (size_t i = 0; i < np && !st; i++)
-    if (pc[i].got == pc[i].want) keys[nk++] = pc[i].key;
+    if (!pc[i].mixed && pc[i].got == pc[i].want) keys[nk++] = pc[i].key;
   if (!st && bad && !repair)
     st = sw_fail(diag, SW_E_RESULTS, "%s: %zu rows of incomplete points (a run was "
                  "interrupted); `sweep run` repairs it", path, bad);
@@ -288,7 +299,8 @@ static int rr_order(const void *a, const void *b) {
 
 /* Merge: 1. read every input (each must have the header); 2. key every
 ** row, drop rows of incomplete points; 3. sort by key: equal keys must
-** have equal rows, keep the first; 4. write in input order, atomically. */
+** have equal rows, keep the first; drop points left short by that;
+** 4. write in input order, atomically. */
 sw_status sw_results_merge(const char *const *inputs, size_t n, const char *out, size_t *rows,
                            sw_diag *diag) {
   sw_status st = SW_OK;
@@ -317,7 +329,7 @@ sw_status sw_results_merge(const char *const *inputs, size_t n, const char *out,
       uint64_t key;
       unsigned long want;
       const pcount *c = line_point(lines[j], &key, &want) ? find_point(pc, np, key) : NULL;
-      if (!c || c->got != c->want) continue;
+      if (!c || c->mixed || c->got != c->want) continue;
       if (nrr == caprr) {
         caprr = caprr ? 2 * caprr : 4096;
         rowref *q = realloc(rr, caprr * sizeof *q);
@@ -349,6 +361,19 @@ sw_status sw_results_merge(const char *const *inputs, size_t n, const char *out,
   }
   if (!st && !(all = malloc((kept + 1) * sizeof *all))) st = sw_fail(diag, SW_E_NOMEM, "out of memory");
   for (size_t i = 0; !st && i < kept; i++) all[i] = rr[i].line;
+  /* A point whose rows repeat one (unit, level) is one fewer row short
+  ** after the dedupe: drop the points that are no longer complete. */
+  size_t np2 = 0, nk = 0;
+  pcount *pc2 = !st ? count_points(all, kept, &np2) : NULL;
+  if (!st && !pc2) st = sw_fail(diag, SW_E_NOMEM, "out of memory");
+  for (size_t i = 0; !st && i < kept; i++) {
+    uint64_t key;
+    unsigned long want;
+    const pcount *c = line_point(all[i], &key, &want) ? find_point(pc2, np2, key) : NULL;
+    if (c && !c->mixed && c->got == c->want) all[nk++] = all[i];
+  }
+  kept = nk;
+  free(pc2);
   if (!st) st = write_lines(out, all, kept, NULL, diag);                /* 4 */
   if (rows) *rows = kept;
   free(all);
