@@ -387,6 +387,11 @@ int main(int argc, char **argv) {
       char b[200];
       return die(1, "%s: %s", traces[t], fmt_error_format(&fe, b, sizeof b));
     }
+  /* Every config must suit every trace's depth before anything is written. */
+  for (size_t t = 0; t < ntraces && !curve; t++)
+    for (size_t k = 0; k < cl.n; k++)
+      if (cs_config_check(&cl.v[k], fmt_tr_header(readers[t])->depth, &diag))
+        return die(1, "%s: %s", traces[t], diag.msg);
   fmt_afile *af = NULL;
   FILE *f = stdout;
   if (out_path) {
