@@ -91,10 +91,15 @@ typedef struct cs_aa cs_aa;
 ** the line) and ways 1..max_ways.  NULL when max_ways is 0, beyond
 ** CS_AA_MAX_TAGS, or out of memory. */
 cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways);
+/* The same with its own number of ways for each set count 2^s, s <
+** nlev; a set count with 0 ways is not simulated (its misses read 0).
+** The tags, sum of 2^s * ways[s], must not exceed CS_AA_MAX_TAGS. */
+cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways);
 void cs_aa_free(cs_aa *a);
 /* Access line (any value but CS_NO_LINE). */
 void cs_aa_access(cs_aa *a, uint64_t line);
-/* misses[s * max_ways + (w - 1)] so far. */
+/* misses[s * max_ways + (w - 1)] so far, for w up to the ways of set
+** count 2^s (max_ways: the most of any set count). */
 const uint64_t *cs_aa_misses(const cs_aa *a);
 
 /* ---- 4. the cache engine and the policy ops table ---- */

@@ -325,75 +325,127 @@ void cs_sd_access_n(cs_sd *s, const uint64_t *lines, size_t n, uint64_t *dist) {
 
 struct cs_aa {
   unsigned nlev;                 /* set counts 2^0 .. 2^(nlev-1) */
-  unsigned ways;                 /* max_ways, >= 1 */
-  uint64_t *tag;                 /* the stacks: set k of 2^s sets starts at
-                                    ((2^s - 1) + k) * ways; entries hold ~line,
-                                    most recent first, 0 = empty (empties
-                                    only at the end of a stack) */
+  unsigned ways;                 /* the most ways of any set count, >= 1 */
+  unsigned *lw;                  /* [nlev] ways kept at set count 2^s; 0: the
+                                    set count is not simulated */
+  uint64_t **tag;                /* [nlev] the stacks of set count 2^s: set k
+                                    at k * lw[s]; entries hold ~line, 0 =
+                                    empty; each stack is a ring whose most
+                                    recent entry is at its head, the older
+                                    ones after it (empties only at the
+                                    oldest end); NULL when lw[s] is 0 */
+  uint8_t **head;                /* [nlev][2^s] ring heads (ways <= 256) */
   uint64_t *hist;                /* [nlev * (ways + 1)]: accesses found at
                                     position p (p = ways: not found) */
   uint64_t *misses;              /* [nlev * ways], filled by cs_aa_misses */
 };
 
-cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways) {
-  if (max_ways == 0 || max_log2_sets > 40) return NULL;
-  uint64_t nsets = (2ull << max_log2_sets) - 1; /* sets over all levels */
-  if (nsets > CS_AA_MAX_TAGS / max_ways) return NULL;
+cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
+  if (nlev == 0 || nlev > 41) return NULL;
+  unsigned wmax = 0;
+  uint64_t tags = 0;
+  for (unsigned s = 0; s < nlev; s++) {
+    if (ways[s] > 256) return NULL;
+    if (ways[s] > wmax) wmax = ways[s];
+    tags += (1ull << s) * ways[s];
+  }
+  if (wmax == 0 || tags > CS_AA_MAX_TAGS) return NULL;
   cs_aa *a = calloc(1, sizeof *a);
   if (!a) return NULL;
-  a->nlev = max_log2_sets + 1;
-  a->ways = max_ways;
-  /* calloc: the big stack array is mapped lazily, so memory is touched only
-  ** where lines fall. */
-  a->tag = calloc((size_t)(nsets * max_ways), sizeof *a->tag);
-  a->hist = calloc((size_t)a->nlev * (max_ways + 1), sizeof *a->hist);
-  a->misses = calloc((size_t)a->nlev * max_ways, sizeof *a->misses);
-  if (!a->tag || !a->hist || !a->misses) {
+  a->nlev = nlev;
+  a->ways = wmax;
+  a->lw = calloc(nlev, sizeof *a->lw);
+  a->tag = calloc(nlev, sizeof *a->tag);
+  a->head = calloc(nlev, sizeof *a->head);
+  a->hist = calloc((size_t)nlev * (wmax + 1), sizeof *a->hist);
+  a->misses = calloc((size_t)nlev * wmax, sizeof *a->misses);
+  int ok = a->lw && a->tag && a->head && a->hist && a->misses;
+  /* calloc: the stacks are mapped lazily, so memory is touched only where
+  ** lines fall. */
+  for (unsigned s = 0; ok && s < nlev; s++) {
+    a->lw[s] = ways[s];
+    if (!ways[s]) continue;
+    a->tag[s] = calloc((size_t)(1ull << s) * ways[s], sizeof **a->tag);
+    a->head[s] = calloc((size_t)1 << s, 1);
+    ok = a->tag[s] && a->head[s];
+  }
+  if (!ok) {
     cs_aa_free(a);
     return NULL;
   }
   return a;
 }
 
+cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways) {
+  if (max_ways == 0 || max_log2_sets > 40) return NULL;
+  unsigned w[41];
+  for (unsigned s = 0; s <= max_log2_sets; s++) w[s] = max_ways;
+  return cs_aa_create_levels(max_log2_sets + 1, w);
+}
+
 void cs_aa_free(cs_aa *a) {
   if (!a) return;
+  for (unsigned s = 0; s < a->nlev; s++) {
+    if (a->tag) free(a->tag[s]);
+    if (a->head) free(a->head[s]);
+  }
+  free(a->lw);
   free(a->tag);
+  free(a->head);
   free(a->hist);
   free(a->misses);
   free(a);
 }
 
-/* One access, for each set count 2^s in increasing order:
-**   1. Find the line in its set's stack: position p, or the first empty
-**      entry (or the end) when absent.
-**   2. Found at 0: by inclusion it is at 0 for every larger set count as
-**      well; count those and stop.
-**   3. Count position p (absent: ways) and move the line to the front,
-**      shifting the entries above it down (an absent line pushes out the
-**      last one of a full stack). */
+/* One access, for each simulated set count 2^s from the most sets to the
+** fewest.  Inclusion runs that way too: the line's position in its set of
+** 2^(s-1) sets is at least its position in its set of 2^s sets (the finer
+** set's lines are a subset of the coarser one's, in the same recency
+** order), and at least the finer stack's depth when it is absent there.
+**   1. Search the set's ring from position `from` (nothing before it can
+**      be the line), stopping at an empty entry or the end.
+**   2. Absent: count a miss, put the line at the head (a full ring's
+**      oldest entry is overwritten); the coarser sets are searched from
+**      this ring's depth on (and not at all once that depth reaches their
+**      own).
+**   3. Found at p: count it, move the line to the head, shifting the p
+**      entries before it one place older; search the coarser sets from p. */
 void cs_aa_access(cs_aa *a, uint64_t line) {
-  const unsigned W = a->ways;
+  const unsigned W1 = a->ways + 1;
   const uint64_t key = ~line;
   assert(key != 0);
-  for (unsigned s = 0; s < a->nlev; s++) {
-    uint64_t *st = a->tag + (((1ull << s) - 1) + (line & ((1ull << s) - 1))) * W;
-
-    /* 1. */
-    unsigned p = 0;
-    while (p < W && st[p] != key && st[p] != 0) p++;
-    int found = p < W && st[p] == key;
-
-    /* 2. */
-    if (found && p == 0) {
-      for (; s < a->nlev; s++) a->hist[s * (W + 1)]++;
-      return;
+  unsigned from = 0;
+  for (unsigned s = a->nlev; s-- > 0;) {
+    const unsigned W = a->lw[s];
+    if (!W) continue;
+    uint64_t k = line & ((1ull << s) - 1);
+    uint64_t *st = a->tag[s] + k * W;
+    unsigned h = a->head[s][k];
+    unsigned p = W;
+    if (from < W) {                                                    /* 1 */
+      for (unsigned q = from, i = h + from >= W ? h + from - W : h + from; q < W; q++) {
+        if (st[i] == key) { p = q; break; }
+        if (st[i] == 0) break;
+        if (++i == W) i = 0;
+      }
     }
-
-    /* 3. */
-    a->hist[s * (W + 1) + (found ? p : W)]++;
-    if (p == W) p = W - 1;
-    memmove(st + 1, st, p * sizeof *st);
-    st[0] = key;
+    if (p == W) {                                                      /* 2 */
+      a->hist[s * W1 + a->ways]++;
+      h = h ? h - 1 : W - 1;
+      st[h] = key;
+      a->head[s][k] = (uint8_t)h;
+      if (W > from) from = W;
+      continue;
+    }
+    a->hist[s * W1 + p]++;                                             /* 3 */
+    unsigned i = h + p >= W ? h + p - W : h + p;
+    for (unsigned q = p; q > 0; q--) {
+      unsigned prev = i ? i - 1 : W - 1;
+      st[i] = st[prev];
+      i = prev;
+    }
+    st[h] = key;
+    from = p;
   }
 }
 

@@ -125,6 +125,8 @@ typedef struct stream {
   long rep[CS_SAMPLE_GROUPS];    /* replicate streams of a sampled stream */
   cs_aa *aa;                     /* all-associativity LRU, when aa_ways > 0 */
   unsigned aa_log2, aa_ways;     /* its bounds: sets 2^0..2^aa_log2, ways */
+  unsigned aa_lw[CS_AA_MAX_LOG2 + 1]; /* ways needed at each set count 2^k
+                                    (0: none of its levels has 2^k sets) */
   unsigned aa_users;             /* candidate consumers (group_aa) */
 } stream;
 
@@ -482,6 +484,7 @@ static cs_status group_aa(runner *R) {
     unsigned k = (unsigned)__builtin_ctzll(sets), w = (unsigned)(c->cfg.lines / sets);
     if (k > s->aa_log2) s->aa_log2 = k;
     if (w > s->aa_ways) s->aa_ways = w;
+    if (w > s->aa_lw[k]) s->aa_lw[k] = w;
     c->aa = 1;
     c->how = CS_HOW_CURVE;
     cs_cache_free(c->cache);
@@ -532,7 +535,8 @@ static cs_status stream_reset(stream *s, uint64_t footprint_hint) {
   }
   cs_aa_free(s->aa);
   s->aa = NULL;
-  if (s->aa_ways && !(s->aa = cs_aa_create(s->aa_log2, s->aa_ways))) return CS_E_NOMEM;
+  if (s->aa_ways && !(s->aa = cs_aa_create_levels(s->aa_log2 + 1, s->aa_lw)))
+    return CS_E_NOMEM;
   return CS_OK;
 }
 

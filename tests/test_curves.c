@@ -321,7 +321,43 @@ static void test_aa_case(stream_kind kind, size_t n, uint64_t lines, unsigned S,
   free(str);
 }
 
+/* Per-set-count ways (cs_aa_create_levels): set counts with 0 ways are
+** skipped and the others keep their own depth, so the cascade from fine to
+** coarse crosses stacks of different depths and gaps. */
+static void test_aa_levels_case(stream_kind kind, size_t n, uint64_t lines,
+                                const unsigned *lw, unsigned nlev) {
+  uint64_t *str = make_stream(kind, n, lines);
+  cs_aa *a = cs_aa_create_levels(nlev, lw);
+  if (!T_CHECK(a)) { free(str); return; }
+  unsigned W = 0;
+  for (unsigned s = 0; s < nlev; s++) if (lw[s] > W) W = lw[s];
+  for (size_t i = 0; i < n; i++) cs_aa_access(a, str[i]);
+  const uint64_t *got = cs_aa_misses(a);
+  for (unsigned s = 0; s < nlev; s++)
+    for (unsigned w = 1; w <= lw[s]; w++) {
+      naive_sa c;
+      nsa_init(&c, 1ull << s, w);
+      for (size_t i = 0; i < n; i++) nsa_access(&c, str[i]);
+      T_EQ_U64(got[s * W + w - 1], c.misses);
+      nsa_free(&c);
+    }
+  cs_aa_free(a);
+  free(str);
+}
+
 static void test_aa(void) {
+  {
+    static const unsigned lw1[] = {8, 0, 2, 0, 0, 1, 4};
+    static const unsigned lw2[] = {1, 16, 0, 3, 8, 0, 0, 2};
+    static const unsigned lw3[] = {0, 0, 0, 0, 5};
+    for (int k = 0; k < 4; k++) {
+      test_aa_levels_case((stream_kind)k, 6000, 300, lw1, 7);
+      test_aa_levels_case((stream_kind)k, 6000, 60, lw2, 8);
+      test_aa_levels_case((stream_kind)k, 3000, 100, lw3, 5);
+    }
+    static const unsigned none[] = {0, 0};
+    T_CHECK(cs_aa_create_levels(2, none) == NULL);
+  }
   for (int k = 0; k < 4; k++) {
     test_aa_case((stream_kind)k, 12000, 300, 5, 6);
     test_aa_case((stream_kind)k, 4000, 40, 3, 9);
