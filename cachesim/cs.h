@@ -235,6 +235,13 @@ typedef struct cs_run_opts {
   uint64_t sample_exact_below;   /* levels whose footprint is below this stay
                                     exact when sampling; default 65536 */
   uint64_t sample_seed;          /* hash seed of the sample; default 0 */
+  fmt_decoder *decoder;          /* NULL (default): the run makes its own.
+                                    A caller that runs many traces may pass
+                                    one to reuse: a fresh decoder's first
+                                    chunk costs page faults on its 8 bytes a
+                                    read of buffers (a third of a one-config
+                                    run on a 16 M-read trace).  Not used
+                                    by two runs at once. */
 } cs_run_opts;
 
 void cs_run_opts_default(cs_run_opts *o);

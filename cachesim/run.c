@@ -1438,7 +1438,9 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
     all[i].how = CS_HOW_EMPTY;
   }
   if (!st) pool_start(&R, threads);
-  fmt_decoder *dec = !st ? fmt_decoder_create() : NULL;
+  /* The caller's decoder, warm from earlier runs, or one of our own. */
+  fmt_decoder *own = !st && !opts->decoder ? fmt_decoder_create() : NULL;
+  fmt_decoder *dec = opts->decoder ? opts->decoder : own;
   if (!st && !dec) st = CS_E_NOMEM;
   for (uint32_t u = 0; u < R.h->units && !st; u++) {                  /* 3 */
     const fmt_unit_stats *us = fmt_tr_unit_stats(r, u);
@@ -1527,7 +1529,7 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
   }
   if (!st) qsort(run->rows, run->nrows, sizeof *run->rows, row_cmp);
   pool_stop(&R);
-  fmt_decoder_free(dec);
+  fmt_decoder_free(own);
   free(all);
   runner_free(&R);
   if (st) {

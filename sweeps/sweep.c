@@ -330,7 +330,7 @@ static int write_all(int fd, const char *buf, size_t n) {
 
 /* Step 3 for trace ti: capture, simulate the points not yet done, and
 ** append their rows (under the lock, one write, fsync). */
-static int trace_job(ctx *c, size_t ti, int out_fd, char *msg, size_t n) {
+static int trace_job(ctx *c, size_t ti, int out_fd, fmt_decoder *dec, char *msg, size_t n) {
   const sw_plan *p = c->plan;
   const sw_trace *t = &p->traces[ti];
   size_t np = 0;
@@ -366,6 +366,7 @@ static int trace_job(ctx *c, size_t ti, int out_fd, char *msg, size_t n) {
   cs_run_opts o;
   cs_run_opts_default(&o);
   o.threads = c->tool_threads;
+  o.decoder = dec;
   cs_run *run = NULL;
   cs_diag cd;
   if (cs_run_trace(r, cfg, np, &o, &run, &cd)) {
@@ -421,6 +422,9 @@ typedef struct work { ctx *c; int scenes; } work;
 static void *worker(void *arg) {
   work *w = arg;
   ctx *c = w->c;
+  /* One decoder per worker, reused from trace to trace (its buffers stay
+  ** mapped: no page faults after the first trace). */
+  fmt_decoder *dec = w->scenes ? NULL : fmt_decoder_create();
   for (;;) {
     pthread_mutex_lock(&c->lock);
     size_t j = c->failed || c->next >= c->nqueue ? SIZE_MAX : c->queue[c->next++];
@@ -428,7 +432,7 @@ static void *worker(void *arg) {
     if (j == SIZE_MAX) break;
     char msg[SW_MSG] = "";
     int rc = w->scenes ? make_scene(c, &c->plan->scenes[j], msg, sizeof msg)
-                       : trace_job(c, j, c->out_fd, msg, sizeof msg);
+                       : trace_job(c, j, c->out_fd, dec, msg, sizeof msg);
     pthread_mutex_lock(&c->lock);
     if (rc && !c->failed) {
       c->failed = 1;
@@ -438,6 +442,7 @@ static void *worker(void *arg) {
     draw_progress(c, w->scenes ? "scenes" : "traces", 0);
     pthread_mutex_unlock(&c->lock);
   }
+  fmt_decoder_free(dec);
   return NULL;
 }
 
@@ -665,7 +670,7 @@ static int cmd_job(const opts *o) {
         FILE *f = fmt_afile_stream(af);
         fprintf(f, "%s\n", sw_results_header());
         fflush(f);
-        if (trace_job(&c, i, fileno(f), msg, sizeof msg)) rc = die(1, "%s", msg);
+        if (trace_job(&c, i, fileno(f), NULL, msg, sizeof msg)) rc = die(1, "%s", msg);
         else if (fmt_afile_commit(af, &fe)) rc = die(1, "%s: %s", out, fmt_error_format(&fe, eb, sizeof eb));
         fmt_afile_free(af);
       }

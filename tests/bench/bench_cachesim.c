@@ -11,8 +11,12 @@
 **   1. decode only: every chunk through one fmt_decoder, the floor under
 **      every other figure;
 **   2. one config, `thesis:4096` with 8-way LRU at every depth that has
-**      more than 8 lines (cs_run_trace, 3C off), with the analytic
-**      decisions on (the default) and off (every level replayed);
+**      more than 8 lines (cs_run_trace, 3C off): first with a fresh
+**      decoder each run, as one cachesim command pays (its first chunk's
+**      buffers are page-faulted in), then, like every later figure, with
+**      one decoder reused from run to run, as a sweep's workers and the
+**      decode-only figure do; with the analytic decisions on (the default)
+**      and off (every level replayed);
 **   3. the same with the 3C split on (one stack-distance pass per
 **      simulated level);
 **   4. two batches of 64 configs in one pass each (batch64() below: all
@@ -87,6 +91,8 @@ static int batch64(cs_config *v, int mixed) {
   return 0;
 }
 
+static fmt_decoder *warm;       /* the decoder reused by time_run, or NULL */
+
 static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int analytic,
                        int three_c, int reps, uint64_t *misses) {
   double best = 1e30;
@@ -96,6 +102,7 @@ static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int an
     o.threads = 1;
     o.analytic = analytic;
     o.three_c = three_c;
+    o.decoder = warm;
     cs_run *run = NULL;
     cs_diag dg;
     double t0 = now();
@@ -161,11 +168,16 @@ int main(int argc, char **argv) {
   /* 2-3. one config */
   cs_config one;
   if (thesis8(&one)) return fail("thesis:4096", "preset failed");
-  uint64_t m_on, m_off, m_3c;
+  uint64_t m_on, m_off, m_3c, m_fresh;
+  double t_fresh = time_run(r, &one, 1, 1, 0, reps, &m_fresh);
+  /* From here on every run reuses one decoder, as a sweep's workers do
+  ** (and as the decode-only figure does). */
+  warm = dec;
   double t_on = time_run(r, &one, 1, 1, 0, reps, &m_on);
   double t_off = time_run(r, &one, 1, 0, 0, reps, &m_off);
   double t_3c = time_run(r, &one, 1, 1, 1, reps, &m_3c);
-  if (m_on != m_off || m_on != m_3c) return fail("one config", "analytic and replayed misses differ");
+  if (m_on != m_off || m_on != m_3c || m_on != m_fresh)
+    return fail("one config", "analytic and replayed misses differ");
 
   /* 4. batches of 64 */
   cs_config *batch = calloc(64, sizeof *batch), *mixed = calloc(64, sizeof *mixed);
@@ -229,7 +241,8 @@ int main(int argc, char **argv) {
     "(%.1f MB file).  One thread for every figure; best of %d runs; decode included.\n\n"
     "| figure | time (s) | rate | target |\n|---|---|---|---|\n"
     "| decode only | %.4f | %.0f M accesses/s | - |\n"
-    "| one config, thesis:4096 8-way LRU, analytic on (default) | %.4f | %.0f M accesses/s | >= 200 |\n"
+    "| one config, fresh decoder (a single cachesim run) | %.4f | %.0f M accesses/s | - |\n"
+    "| one config, thesis:4096 8-way LRU, analytic on (default), decoder reused | %.4f | %.0f M accesses/s | >= 200 |\n"
     "| one config, analytic off (every level replayed) | %.4f | %.0f M accesses/s | - |\n"
     "| one config, analytic on, 3C split on | %.4f | %.0f M accesses/s | - |\n"
     "| batch of 64 LRU configs (8 sizes x 1-128 ways), analytic on | %.4f | %.2f G config-accesses/s | >= 5 |\n"
@@ -243,7 +256,7 @@ int main(int argc, char **argv) {
     ".\n",
     trace, reps, ref_acc, un.sysname, un.machine, h->scene, h->depth, h->width, h->height,
     h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
-    t_dec, A / t_dec / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
+    t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
     t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
     t_xoff, 64 * A / t_xoff / 1e9, t_cv, A / t_cv / 1e6,
     ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on);
