@@ -112,7 +112,9 @@ typedef struct stream {
   uint64_t kept;                 /* reads this unit, after collapsing */
   uint64_t base;                 /* collapsed index of buf[0] */
   cs_sd *sd;                     /* stack distances, when need_sd */
-  uint64_t *hist;                /* hist[k]: reuses at distance k */
+  uint64_t *hist;                /* hist[k]: reuses at distance k; at the
+                                    unit's end, reuses at distance >= k
+                                    (hist_to_tails) */
   uint64_t hist_len;             /* entries of hist in use */
   uint64_t hist_cap;             /* entries allocated */
   uint64_t cold;                 /* first references (sd or seen) */
@@ -594,13 +596,22 @@ static uint64_t consumer_misses(const runner *R, const consumer *c) {
   return c->cache->misses;
 }
 
-/* Fully associative LRU misses of C lines from a stream's histogram:
-** cold + reuses at distance >= C. */
+/* Fully associative LRU misses of C lines from a stream's histogram, once
+** hist_to_tails() has run: cold + reuses at distance >= C, in O(1) however
+** many configs ask.  (Cut repeats are at distance 0: hits for any C >= 1.) */
 static uint64_t fa_misses(const stream *s, uint64_t capacity) {
-  uint64_t m = s->cold;
-  for (uint64_t k = capacity; k < s->hist_len; k++) m += s->hist[k];
-  /* Collapsed repeats are at distance 0: hits for any C >= 1. */
-  return m;
+  return s->cold + (capacity < s->hist_len ? s->hist[capacity] : 0);
+}
+
+/* At a unit's end, after the counts are checked: turn the histogram into
+** its suffix sums, hist[k] = reuses at distance >= k, for fa_misses.  The
+** next unit's stream_reset starts the histogram over. */
+static void hist_to_tails(stream *s) {
+  uint64_t run = 0;
+  for (uint64_t k = s->hist_len; k-- > 0;) {
+    run += s->hist[k];
+    s->hist[k] = run;
+  }
 }
 
 static void consumer_job(runner *R, consumer *c) {
@@ -1499,6 +1510,7 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
     }
     if (st) break;
     assert(unit_invariants(&R));
+    for (size_t i = 0; i < R.nstreams; i++) hist_to_tails(&R.streams[i]);
     unit_rows(&R, u);
     for (size_t i = 0; i < n * R.levels && !st; i++) {
       const cs_result *row = &R.unit_rows[i];
