@@ -66,6 +66,7 @@ problem; 2 on a bad command line (argparse).
 import argparse
 import csv
 import itertools
+import gzip
 import math
 import os
 import re
@@ -318,6 +319,14 @@ def panels(n):
 # ---------------------------------------------------------------------------
 
 
+def open_text(path):
+    """A results file as text: RESULTS.csv, or RESULTS.csv.gz (how the
+    committed studies are kept small); pandas reads both the same way."""
+    if path.endswith(".gz"):
+        return gzip.open(path, "rt", newline="", encoding="utf-8")
+    return open(path, newline="", encoding="utf-8")
+
+
 def check_header(path):
     """Check, with the csv module only (before the heavy imports), that
     PATH is a readable, non-empty file whose header has every REQUIRED
@@ -327,10 +336,12 @@ def check_header(path):
     if os.path.isdir(path):
         fail("%s: is a directory" % path)
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        with open_text(path) as f:
             header = next(csv.reader(f), None)
     except UnicodeDecodeError:
         fail("%s: not a valid CSV (not UTF-8 text)" % path)
+    except (EOFError, gzip.BadGzipFile) as e:
+        fail("%s: not a valid gzip file (%s)" % (path, e))
     except csv.Error as e:
         fail("%s: not a valid CSV (%s)" % (path, e))
     except OSError as e:

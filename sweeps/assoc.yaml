@@ -5,8 +5,9 @@
 # level.
 #   2 scenes x 3 traversals x 3 unit counts = 18 traces;
 #   6 ways x 7 policies x 2 line sizes = 84 cache points per trace.
-# Run:     build/bin/sweep run sweeps/assoc.yaml -j 2 -o results/beyond/results.csv
-# Analyse: build/bin/sweep analyze results/beyond/results.csv -o results/beyond
+# Run:     build/bin/sweep run sweeps/assoc.yaml -j 2 -o build/assoc.csv
+# Keep:    gzip -9n < build/assoc.csv > results/beyond/results.csv.gz
+# Analyse: build/bin/sweep analyze results/beyond/results.csv.gz -o results/beyond
 name: assoc
 trace:
   scene: [bunny, dragon]

@@ -243,5 +243,13 @@ bad_run "missing file" 1 "nosuch.csv: no such file" "$tmp/nosuch.csv" -o "$tmp/b
 bad_run "empty file" 1 "empty.csv: empty file" "$tmp/empty.csv" -o "$tmp/bad"
 bad_run "unknown option" 2 "unrecognized arguments: --bogus" "$tmp/r.csv" -o "$tmp/bad" --bogus
 
+# 6. A gzipped results file (how results/ keeps its studies) reads the same.
+gzip -9n -c "$tmp/r.csv" > "$tmp/r.csv.gz"
+$py "$an" "$tmp/r.csv.gz" -o "$tmp/outgz" >/dev/null 2>&1
+check "gzip: same summary but for its title" \
+  'diff <(tail -n +2 "$tmp/out/summary.md") <(tail -n +2 "$tmp/outgz/summary.md") >/dev/null'
+printf 'not gzip' > "$tmp/bad.csv.gz"
+bad_run "bad gzip" 1 "bad.csv.gz: not a valid gzip file" "$tmp/bad.csv.gz" -o "$tmp/bad"
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -3,8 +3,9 @@
 #   one execution unit, ordered traversal, double precision, default camera:
 #   480 traces, 1920 design points.  The buddha is not packaged in Debian;
 #   armadillo stands in for it.
-# Run:     build/bin/sweep run sweeps/thesis.yaml -j 2 -o results/thesis/results.csv
-# Analyse: build/bin/sweep analyze results/thesis/results.csv -o results/thesis
+# Run:     build/bin/sweep run sweeps/thesis.yaml -j 2 -o build/thesis.csv
+# Keep:    gzip -9n < build/thesis.csv > results/thesis/results.csv.gz
+# Analyse: build/bin/sweep analyze results/thesis/results.csv.gz -o results/thesis
 name: thesis
 trace:
   scene: [teapot, bunny, dragon, armadillo]
