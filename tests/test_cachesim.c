@@ -47,63 +47,11 @@
 #include "fmt.h"
 #include "refsim.h"
 #include "t.h"
+#include "cs_mtrace.h"
 
 /* ------------------------------------------------------------------------ */
 /* Traces in memory                                                         */
 /* ------------------------------------------------------------------------ */
-
-/* The reads of every unit with the ray boundaries, as they will be
-** written. */
-typedef struct mtrace {
-  unsigned depth, units;
-  uint64_t **codes;              /* codes[u][0..n[u]) */
-  size_t *n, *cap;
-  size_t **ray_len;              /* ray_len[u][0..nrays[u]) */
-  size_t *nrays, *rcap;
-  size_t open_start[64];         /* per unit: start of the open ray */
-} mtrace;
-
-static mtrace *mt_new(unsigned depth, unsigned units) {
-  mtrace *m = calloc(1, sizeof *m);
-  m->depth = depth;
-  m->units = units;
-  m->codes = calloc(units, sizeof *m->codes);
-  m->n = calloc(units, sizeof *m->n);
-  m->cap = calloc(units, sizeof *m->cap);
-  m->ray_len = calloc(units, sizeof *m->ray_len);
-  m->nrays = calloc(units, sizeof *m->nrays);
-  m->rcap = calloc(units, sizeof *m->rcap);
-  return m;
-}
-
-static void mt_free(mtrace *m) {
-  if (!m) return;
-  for (unsigned u = 0; u < m->units; u++) { free(m->codes[u]); free(m->ray_len[u]); }
-  free(m->codes); free(m->n); free(m->cap); free(m->ray_len); free(m->nrays); free(m->rcap);
-  free(m);
-}
-
-static void mt_read(mtrace *m, unsigned u, uint64_t code) {
-  if (m->n[u] == m->cap[u]) {
-    m->cap[u] = m->cap[u] ? 2 * m->cap[u] : 256;
-    m->codes[u] = realloc(m->codes[u], m->cap[u] * sizeof **m->codes);
-  }
-  m->codes[u][m->n[u]++] = code;
-}
-
-static void mt_end_ray(mtrace *m, unsigned u) {
-  if (m->nrays[u] == m->rcap[u]) {
-    m->rcap[u] = m->rcap[u] ? 2 * m->rcap[u] : 64;
-    m->ray_len[u] = realloc(m->ray_len[u], m->rcap[u] * sizeof **m->ray_len);
-  }
-  m->ray_len[u][m->nrays[u]++] = m->n[u] - m->open_start[u];
-  m->open_start[u] = m->n[u];
-}
-
-static ref_trace mt_ref(const mtrace *m) {
-  ref_trace t = {m->depth, m->units, m->codes, m->n};
-  return t;
-}
 
 /* A random code of depth d, from the generator g. */
 static uint64_t code_at(unsigned d, uint64_t (*g)(void)) {
@@ -129,21 +77,6 @@ static mtrace *gen_random(unsigned D, unsigned units, size_t rays) {
 ** children, then visits 0..2 more leaves by popping back to an ancestor,
 ** re-reading it, and descending again; the next ray starts from the last
 ** leaf's path, re-chosen below a random depth (a shared prefix). */
-static uint64_t hmix(uint64_t z) {
-  z = (z ^ (z >> 31)) * 0x7fb5d329728ea185ull;
-  z = (z ^ (z >> 27)) * 0x81dadef4bc2dd44dull;
-  return z ^ (z >> 33);
-}
-static int child_exists(uint64_t p, unsigned o) {
-  if (hmix(p * 8 + o) % 8 < 3) return 1;
-  return o == (unsigned)(hmix(p) % 8);           /* every node has one */
-}
-static uint64_t pick_child(uint64_t p, uint64_t (*g)(void)) {
-  for (;;) {
-    unsigned o = (unsigned)(g() % 8);
-    if (child_exists(p, o)) return p << 3 | o;
-  }
-}
 static mtrace *gen_octree_g(unsigned D, unsigned units, size_t rays, uint64_t (*g)(void)) {
   mtrace *m = mt_new(D, units);
   for (unsigned u = 0; u < units; u++) {
@@ -193,41 +126,6 @@ static mtrace *gen_repeats(unsigned D, unsigned units, size_t rays) {
   return m;
 }
 
-static char tmpdir[256];
-
-/* Write m to tmpdir/name with chunks of about `chunk` reads. */
-static int mt_write(const mtrace *m, const char *name, uint32_t chunk, char *path, size_t pn) {
-  snprintf(path, pn, "%s/%s", tmpdir, name);
-  fmt_trace_header h;
-  fmt_trace_header_init(&h);
-  h.depth = m->depth;
-  h.units = m->units;
-  h.width = 64;
-  h.height = 48;
-  h.tile = 4;
-  snprintf(h.scene, sizeof h.scene, "%s", name);
-  snprintf(h.creator, sizeof h.creator, "test_cachesim");
-  fmt_write_opts o;
-  fmt_write_opts_default(&o);
-  o.chunk_accesses = chunk;
-  fmt_trace_writer *w;
-  fmt_error e;
-  if (!T_EQ_INT(fmt_tw_create(path, &h, &o, &w, &e), FMT_OK)) return -1;
-  int ok = 1;
-  for (unsigned u = 0; u < m->units; u++) {
-    size_t off = 0;
-    for (size_t r = 0; r < m->nrays[u]; r++) {
-      size_t len = m->ray_len[u][r];
-      if (fmt_tw_ray(w, u, m->codes[u] + off, len, (int)(len & 1)) != FMT_OK) ok = 0;
-      off += len;
-    }
-  }
-  T_CHECK(ok);
-  int rc = T_EQ_INT(fmt_tw_close(w, &e), FMT_OK) ? 0 : -1;
-  fmt_tw_free(w);
-  return ok ? rc : -1;
-}
-
 /* ------------------------------------------------------------------------ */
 /* Runs and their checks                                                    */
 /* ------------------------------------------------------------------------ */
@@ -236,29 +134,10 @@ static int is_pow2(uint64_t x) { return x && !(x & (x - 1)); }
 
 static unsigned nlevels(const cs_config *c, unsigned depth) { return c->unified ? 1 : depth; }
 
-/* Run configs over the trace at path; NULL (and *st) on failure. */
-static cs_run *run_path(const char *path, const cs_config *cf, size_t n, int analytic,
-                        unsigned threads, int three_c, cs_status *st, cs_diag *diag) {
-  fmt_trace_reader *r;
-  fmt_error e;
-  *st = CS_E_TRACE;
-  if (fmt_tr_open(path, &r, &e) != FMT_OK) return NULL;
-  cs_run_opts o;
-  cs_run_opts_default(&o);
-  o.analytic = analytic;
-  o.threads = threads;
-  o.three_c = three_c;
-  cs_run *run = (cs_run *)0x1;                   /* must be cleared on failure */
-  *st = cs_run_trace(r, cf, n, &o, &run, diag);
-  if (*st != CS_OK) T_CHECK(run == NULL);
-  fmt_tr_free(r);
-  return *st == CS_OK ? run : NULL;
-}
-
 /* The reference rows of every config: ref[ci] has units * nlevels entries. */
 static ref_counts **ref_all(const mtrace *m, const cs_config *cf, size_t n) {
   ref_counts **ref = calloc(n, sizeof *ref);
-  ref_trace t = mt_ref(m);
+  ref_trace t = mt_ref(m).t;
   for (size_t ci = 0; ci < n; ci++) {
     ref[ci] = calloc((size_t)m->units * nlevels(&cf[ci], m->depth), sizeof **ref);
     if (!T_CHECK(ref_config(&cf[ci], &t, ref[ci]) == 0))
@@ -603,7 +482,7 @@ static unsigned long check_bound(const bound *b, size_t npol, size_t opt_index, 
 
 static void test_policies_on(const char *kind, mtrace *m) {
   char path[300];
-  if (mt_write(m, kind, 1000, path, sizeof path)) return;
+  if (mt_write(m, kind, "test_cachesim", 1000, path, sizeof path)) return;
   static bound b;
   memset(&b, 0, sizeof b);
   size_t npol = 0, opt_index = SIZE_MAX;
@@ -657,7 +536,7 @@ static int hand_case(const char *name, const uint64_t *seq, size_t n, const char
   for (size_t i = 0; i < n; i++) { mt_read(m, 0, seq[i]); mt_end_ray(m, 0); }
   char path[300];
   int ok = 0;
-  if (mt_write(m, name, 1000, path, sizeof path) == 0) {
+  if (mt_write(m, name, "test_cachesim", 1000, path, sizeof path) == 0) {
     cs_config c;
     cs_config_init(&c, name);
     cs_level_default(&c.deflt);
@@ -755,7 +634,7 @@ static void test_golden(void) {
   golden_state = 0x676f6c64656e2121ull;   /* "golden!!" */
   mtrace *m = gen_octree_g(5, 2, 60, golden_rand);
   char path[300];
-  if (mt_write(m, "golden", 1000, path, sizeof path)) { mt_free(m); return; }
+  if (mt_write(m, "golden", "test_cachesim", 1000, path, sizeof path)) { mt_free(m); return; }
   size_t npol = 0;
   while (cs_policy_at(npol)) npol++;
   T_EQ_U64(npol, sizeof golden / sizeof golden[0]);     /* a new policy needs its number */
@@ -797,7 +676,7 @@ static void test_golden(void) {
 static void test_kinds_presets(void) {
   mtrace *m = gen_octree_g(7, 3, 200, t_rand64);
   char path[300];
-  if (mt_write(m, "kinds", 1000, path, sizeof path)) { mt_free(m); return; }
+  if (mt_write(m, "kinds", "test_cachesim", 1000, path, sizeof path)) { mt_free(m); return; }
   cs_config cf[10];
   size_t n = 0;
   cs_diag d;
@@ -932,7 +811,7 @@ static int copy_file(const char *from, const char *to, long keep, long flip_at) 
 static void test_bad(void) {
   mtrace *m = gen_octree_g(6, 3, 150, t_rand64);
   char path[300], bad[320];
-  if (mt_write(m, "good", 300, path, sizeof path)) { mt_free(m); return; }
+  if (mt_write(m, "good", "test_cachesim", 300, path, sizeof path)) { mt_free(m); return; }
   cs_config c[2];
   cs_diag d;
   T_EQ_INT(cs_preset("thesis:16", &c[0], &d), CS_OK);
@@ -947,7 +826,7 @@ static void test_bad(void) {
 
   struct stat sb;
   T_CHECK(stat(path, &sb) == 0);
-  snprintf(bad, sizeof bad, "%s/bad.trace", tmpdir);
+  snprintf(bad, sizeof bad, "%s/bad.trace", mt_tmpdir);
   /* Truncated: the open (which needs the footer) must fail, at any cut. */
   long cuts[] = {0, 10, (long)sb.st_size / 2, (long)sb.st_size - 1};
   for (size_t i = 0; i < sizeof cuts / sizeof cuts[0]; i++) {
@@ -1018,13 +897,13 @@ static void test_bad(void) {
 
 int main(void) {
   const char *base = getenv("TMPDIR");
-  snprintf(tmpdir, sizeof tmpdir, "%s/test_cachesim.XXXXXX", base ? base : "/tmp");
-  if (!mkdtemp(tmpdir)) { perror("mkdtemp"); return 1; }
+  snprintf(mt_tmpdir, sizeof mt_tmpdir, "%s/test_cachesim.XXXXXX", base ? base : "/tmp");
+  if (!mkdtemp(mt_tmpdir)) { perror("mkdtemp"); return 1; }
   test_hand();
   test_golden();
   test_kinds_presets();
   test_bad();
   test_policies();
-  rmdir(tmpdir);
+  rmdir(mt_tmpdir);
   return t_done();
 }

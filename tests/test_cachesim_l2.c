@@ -51,65 +51,11 @@
 #include "fmt.h"
 #include "refsim.h"
 #include "t.h"
+#include "cs_mtrace.h"
 
 /* ------------------------------------------------------------------------ */
 /* Traces in memory                                                         */
 /* ------------------------------------------------------------------------ */
-
-/* The reads of each unit and its ray boundaries, as they will be written. */
-typedef struct mtrace {
-  unsigned depth, units;
-  uint64_t **codes;              /* codes[u][0..n[u]) */
-  size_t *n, *cap;
-  size_t **start;                /* start[u][0..nrays[u]]: ray boundaries */
-  size_t *nrays, *rcap;
-} mtrace;
-
-static mtrace *mt_new(unsigned depth, unsigned units) {
-  mtrace *m = calloc(1, sizeof *m);
-  m->depth = depth;
-  m->units = units;
-  m->codes = calloc(units, sizeof *m->codes);
-  m->n = calloc(units, sizeof *m->n);
-  m->cap = calloc(units, sizeof *m->cap);
-  m->start = calloc(units, sizeof *m->start);
-  m->nrays = calloc(units, sizeof *m->nrays);
-  m->rcap = calloc(units, sizeof *m->rcap);
-  for (unsigned u = 0; u < units; u++) {
-    m->rcap[u] = 64;
-    m->start[u] = calloc(m->rcap[u], sizeof **m->start);   /* start[u][0] = 0 */
-  }
-  return m;
-}
-
-static void mt_free(mtrace *m) {
-  if (!m) return;
-  for (unsigned u = 0; u < m->units; u++) { free(m->codes[u]); free(m->start[u]); }
-  free(m->codes); free(m->n); free(m->cap); free(m->start); free(m->nrays); free(m->rcap);
-  free(m);
-}
-
-static void mt_read(mtrace *m, unsigned u, uint64_t code) {
-  if (m->n[u] == m->cap[u]) {
-    m->cap[u] = m->cap[u] ? 2 * m->cap[u] : 256;
-    m->codes[u] = realloc(m->codes[u], m->cap[u] * sizeof **m->codes);
-  }
-  m->codes[u][m->n[u]++] = code;
-}
-
-/* Close unit u's open ray (it may be empty). */
-static void mt_end_ray(mtrace *m, unsigned u) {
-  if (m->nrays[u] + 2 > m->rcap[u]) {
-    m->rcap[u] *= 2;
-    m->start[u] = realloc(m->start[u], m->rcap[u] * sizeof **m->start);
-  }
-  m->start[u][++m->nrays[u]] = m->n[u];
-}
-
-static ref_trace_rays mt_ref(const mtrace *m) {
-  ref_trace_rays t = {{m->depth, m->units, m->codes, m->n}, m->start, m->nrays};
-  return t;
-}
 
 /* The same reads with each unit's rays fused into one ray (an empty unit
 ** keeps no ray): round-robin by ray becomes unit after unit. */
@@ -128,38 +74,23 @@ static mtrace *mt_fused(const mtrace *m) {
 ** descends again 0..2 times; the next ray of the unit keeps a random
 ** prefix of the last path.  One ray in 8 is empty.  Unit u traces
 ** rays[u] rays. */
-static uint64_t hmix(uint64_t z) {
-  z = (z ^ (z >> 31)) * 0x7fb5d329728ea185ull;
-  z = (z ^ (z >> 27)) * 0x81dadef4bc2dd44dull;
-  return z ^ (z >> 33);
-}
-static int child_exists(uint64_t p, unsigned o) {
-  if (hmix(p * 8 + o) % 8 < 3) return 1;
-  return o == (unsigned)(hmix(p) % 8);
-}
-static uint64_t pick_child(uint64_t p) {
-  for (;;) {
-    unsigned o = (unsigned)t_randn(8);
-    if (child_exists(p, o)) return p << 3 | o;
-  }
-}
 static mtrace *gen_octree(unsigned D, unsigned units, const size_t *rays) {
   mtrace *m = mt_new(D, units);
   for (unsigned u = 0; u < units; u++) {
     uint64_t path[FMT_MORTON_MAX_DEPTH];
     path[0] = 1;
-    for (unsigned d = 1; d < D; d++) path[d] = pick_child(path[d - 1]);
+    for (unsigned d = 1; d < D; d++) path[d] = pick_child(path[d - 1], t_rand64);
     for (size_t r = 0; r < rays[u]; r++) {
       if (t_randn(8) == 0) { mt_end_ray(m, u); continue; }
       unsigned keep = 1 + (unsigned)t_randn(D - 1);
-      for (unsigned d = keep; d < D; d++) path[d] = pick_child(path[d - 1]);
+      for (unsigned d = keep; d < D; d++) path[d] = pick_child(path[d - 1], t_rand64);
       for (unsigned d = 0; d < D; d++) mt_read(m, u, path[d]);
       unsigned more = (unsigned)t_randn(3);
       for (unsigned k = 0; k < more; k++) {
         unsigned pop = (unsigned)t_randn(D - 1);
         mt_read(m, u, path[pop]);
         for (unsigned d = pop + 1; d < D; d++) {
-          path[d] = pick_child(path[d - 1]);
+          path[d] = pick_child(path[d - 1], t_rand64);
           mt_read(m, u, path[d]);
         }
       }
@@ -187,39 +118,6 @@ static mtrace *gen_pool(unsigned D, unsigned units, const size_t *rays) {
   return m;
 }
 
-static char tmpdir[256];
-
-/* Write m to tmpdir/name in chunks closed past `chunk` reads. */
-static int mt_write(const mtrace *m, const char *name, uint32_t chunk, char *path, size_t pn) {
-  snprintf(path, pn, "%s/%s", tmpdir, name);
-  fmt_trace_header h;
-  fmt_trace_header_init(&h);
-  h.depth = m->depth;
-  h.units = m->units;
-  h.width = 64;
-  h.height = 48;
-  h.tile = 4;
-  snprintf(h.scene, sizeof h.scene, "%s", name);
-  snprintf(h.creator, sizeof h.creator, "test_cachesim_l2");
-  fmt_write_opts o;
-  fmt_write_opts_default(&o);
-  o.chunk_accesses = chunk;
-  fmt_trace_writer *w;
-  fmt_error e;
-  if (!T_EQ_INT(fmt_tw_create(path, &h, &o, &w, &e), FMT_OK)) return -1;
-  int ok = 1;
-  static const uint64_t none[1] = {1};
-  for (unsigned u = 0; u < m->units; u++)
-    for (size_t r = 0; r < m->nrays[u]; r++) {
-      size_t a = m->start[u][r], len = m->start[u][r + 1] - a;
-      if (fmt_tw_ray(w, u, len ? m->codes[u] + a : none, len, (int)(r & 1)) != FMT_OK) ok = 0;
-    }
-  T_CHECK(ok);
-  int rc = T_EQ_INT(fmt_tw_close(w, &e), FMT_OK) ? 0 : -1;
-  fmt_tw_free(w);
-  return ok ? rc : -1;
-}
-
 /* ------------------------------------------------------------------------ */
 /* Runs and their checks                                                    */
 /* ------------------------------------------------------------------------ */
@@ -238,26 +136,6 @@ static double bytes_of(const cs_level_cfg *l) {
 /* OsM bytes per line read from level l (bypass reads single nodes). */
 static uint64_t line_bytes(const cs_level_cfg *l) {
   return l->kind != CS_KIND_BYPASS && l->line_nodes == 8 ? 16 : 2;
-}
-
-/* Run configs over the trace at path; NULL (and *st) on failure. */
-static cs_run *run_path(const char *path, const cs_config *cf, size_t n, int analytic,
-                        unsigned threads, int three_c, cs_status *st, cs_diag *diag) {
-  fmt_trace_reader *r;
-  fmt_error e;
-  *st = CS_E_TRACE;
-  diag->msg[0] = 0;
-  if (fmt_tr_open(path, &r, &e) != FMT_OK) return NULL;
-  cs_run_opts o;
-  cs_run_opts_default(&o);
-  o.analytic = analytic;
-  o.threads = threads;
-  o.three_c = three_c;
-  cs_run *run = (cs_run *)0x1;                   /* must be cleared on failure */
-  *st = cs_run_trace(r, cf, n, &o, &run, diag);
-  if (*st != CS_OK) T_CHECK(run == NULL);
-  fmt_tr_free(r);
-  return *st == CS_OK ? run : NULL;
 }
 
 /* The reference of one config: l1[units * nlevels], and l2[units + 1]
@@ -502,7 +380,7 @@ static void test_hand(void) {
     T_EQ_U64(ref[0].l1[1 * 2 + 1].hits, 1);
   }
   char path[300];
-  if (mt_write(m, "hand", 1000, path, sizeof path) == 0) {
+  if (mt_write(m, "hand", "test_cachesim_l2", 1000, path, sizeof path) == 0) {
     run_all_modes("hand", path, &c, 1, m, ref);
     /* And cs_run_trace gives them too (row layout: per unit depths 0, 1,
     ** l2, total; then all). */
@@ -680,7 +558,7 @@ static void test_batch(const char *kind, mtrace *m) {
   for (unsigned u = 0; u < m->units; u++) multi += m->n[u] > 2000;
   T_CHECK(multi >= 2);
   cref *ref = ref_all(m, cf, n);
-  if (mt_write(m, kind, 1000, path, sizeof path) == 0) {
+  if (mt_write(m, kind, "test_cachesim_l2", 1000, path, sizeof path) == 0) {
     snprintf(what, sizeof what, "%s trace", kind);
     run_all_modes(what, path, cf, n, m, ref);
     unlink(path);
@@ -688,7 +566,7 @@ static void test_batch(const char *kind, mtrace *m) {
   /* Each unit's rays fused into one: unit after unit. */
   mtrace *f = mt_fused(m);
   cref *fref = ref_all(f, cf, n);
-  if (mt_write(f, "fused", 1000, path, sizeof path) == 0) {
+  if (mt_write(f, "fused", "test_cachesim_l2", 1000, path, sizeof path) == 0) {
     snprintf(what, sizeof what, "%s trace, rays fused", kind);
     run_all_modes(what, path, cf, n, f, fref);
     unlink(path);
@@ -733,7 +611,7 @@ static void test_one_unit(void) {
   static const size_t rays[1] = {700};
   mtrace *m = gen_octree(6, 1, rays);
   char path[300], mpath[300];
-  if (mt_write(m, "one", 1000, path, sizeof path)) { mt_free(m); return; }
+  if (mt_write(m, "one", "test_cachesim_l2", 1000, path, sizeof path)) { mt_free(m); return; }
   static const struct { const char *policy; int shape; size_t l2; } cases[] = {
     {"lru", 0, 1}, {"srrip", 2, 2}, {"fifo", 1, 6}, {"random", 4, 5}, {"plru", 3, 3},
     {"lru", 5, 0}, {"lru", 4, 14},
@@ -768,7 +646,7 @@ static void test_one_unit(void) {
       if (j % 5 == 4 || j + 1 == nm) mt_end_ray(mm, 0);
     }
     free(miss);
-    if (mt_write(mm, "misses", 1000, mpath, sizeof mpath) == 0) {
+    if (mt_write(mm, "misses", "test_cachesim_l2", 1000, mpath, sizeof mpath) == 0) {
       /* y alone, and y after a per-depth config that needs every depth's
       ** stream (a config's rows must not depend on the others of its
       ** batch). */
@@ -827,7 +705,7 @@ static void test_opt(void) {
   static const size_t rays[3] = {60, 30, 45};
   mtrace *m = gen_octree(5, 3, rays);
   char path[300];
-  if (mt_write(m, "opt", 1000, path, sizeof path)) { mt_free(m); return; }
+  if (mt_write(m, "opt", "test_cachesim_l2", 1000, path, sizeof path)) { mt_free(m); return; }
   cs_config good, bad[4];
   cs_config_init(&good, "good");
   set_private(&good, "lru", 0, 1);
@@ -873,12 +751,12 @@ static void test_opt(void) {
 
 int main(void) {
   const char *base = getenv("TMPDIR");
-  snprintf(tmpdir, sizeof tmpdir, "%s/test_cachesim_l2.XXXXXX", base ? base : "/tmp");
-  if (!mkdtemp(tmpdir)) { perror("mkdtemp"); return 1; }
+  snprintf(mt_tmpdir, sizeof mt_tmpdir, "%s/test_cachesim_l2.XXXXXX", base ? base : "/tmp");
+  if (!mkdtemp(mt_tmpdir)) { perror("mkdtemp"); return 1; }
   test_hand();
   test_opt();
   test_one_unit();
   test_batches();
-  rmdir(tmpdir);
+  rmdir(mt_tmpdir);
   return t_done();
 }
