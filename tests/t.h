@@ -16,6 +16,7 @@
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 static unsigned long t_pass_, t_fail_;
 static uint64_t t_state_ = 0x6f63747261636521ull; /* "octrace!" */
@@ -53,6 +54,25 @@ static inline uint64_t t_rand64(void) {
 }
 /* Uniform in [0, n), n > 0. */
 static inline uint64_t t_randn(uint64_t n) { return t_rand64() % n; }
+
+/* With fmt.h included first: a whole file through the formats module's one
+** reader (NUL-terminated; *n gets its length when n is not NULL), or NULL. */
+#ifdef OCTRACE_FMT_H
+static inline char *t_slurp(const char *path, size_t *n) {
+  char *buf;
+  size_t len;
+  fmt_error e;
+  if (fmt_read_file(path, (size_t)-1, &buf, &len, &e) != FMT_OK) return NULL;
+  if (n) *n = len;
+  return buf;
+}
+#endif
+
+/* Whether s ends with t. */
+static inline int t_ends_with(const char *s, const char *t) {
+  size_t a = strlen(s), b = strlen(t);
+  return a >= b && !strcmp(s + a - b, t);
+}
 
 static inline int t_done(void) {
   printf("%lu passed, %lu failed\n", t_pass_, t_fail_);

@@ -837,27 +837,6 @@ static char *dump(const sw_spec *s) {
   return out;
 }
 
-static char *slurp(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  char *s = NULL;
-  size_t cap = 0, n = 0;
-  for (;;) {
-    if (n + 4096 > cap) s = realloc(s, cap = cap * 2 + 4096);
-    size_t k = fread(s + n, 1, cap - n - 1, f);
-    n += k;
-    if (!k) break;
-  }
-  fclose(f);
-  s[n] = 0;
-  return s;
-}
-
-static int ends_with(const char *s, const char *t) {
-  size_t a = strlen(s), b = strlen(t);
-  return a >= b && !strcmp(s + a - b, t);
-}
-
 static void test_golden(void) {
   char path[4096], other[4096];
   int good = 0, bad = 0;
@@ -866,12 +845,12 @@ static void test_golden(void) {
   T_CHECK(m > 0);
   for (int i = 0; i < m; i++) {
     const char *nm = ents[i]->d_name;
-    if (ends_with(nm, ".yaml") || ends_with(nm, ".json")) {
+    if (t_ends_with(nm, ".yaml") || t_ends_with(nm, ".json")) {
       sw_spec *s;
       sw_diag d;
       snprintf(path, sizeof path, "%s/good/%s", GOLDEN, nm);
       snprintf(other, sizeof other, "%s/good/%.*s.dump", GOLDEN, (int)(strlen(nm) - 5), nm);
-      char *want = slurp(other);
+      char *want = t_slurp(other, NULL);
       if (!T_CHECK(want != NULL)) fprintf(stderr, "  missing %s\n", other);
       sw_status st = sw_spec_load(path, &s, &d);
       if (!T_EQ_INT(st, SW_OK)) fprintf(stderr, "  %s\n", d.msg);
@@ -900,14 +879,14 @@ static void test_golden(void) {
   T_CHECK(m > 0);
   for (int i = 0; i < m; i++) {
     const char *nm = ents[i]->d_name;
-    if (ends_with(nm, ".yaml") || ends_with(nm, ".json")) {
+    if (t_ends_with(nm, ".yaml") || t_ends_with(nm, ".json")) {
       sw_spec *s;
       sw_diag d;
       char stname[32];
       int off = 0;
       snprintf(path, sizeof path, "%s/bad/%s", GOLDEN, nm);
       snprintf(other, sizeof other, "%s/bad/%.*s.err", GOLDEN, (int)(strlen(nm) - 5), nm);
-      char *want = slurp(other);
+      char *want = t_slurp(other, NULL);
       if (!T_CHECK(want != NULL && sscanf(want, "%31s %n", stname, &off) == 1 && off > 0)) {
         fprintf(stderr, "  missing or malformed %s\n", other);
         free(want);

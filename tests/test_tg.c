@@ -19,6 +19,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "fmt.h"
 #include "t.h"
 #include "tg.h"
 #include "tg_check.h"
@@ -259,18 +260,6 @@ static void test_tiles(void) {
     }
 }
 
-static uint8_t *slurp(const char *path, size_t *n) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  *n = (size_t)ftell(f);
-  fseek(f, 0, SEEK_SET);
-  uint8_t *b = malloc(*n ? *n : 1);
-  if (fread(b, 1, *n, f) != *n) { free(b); b = NULL; }
-  fclose(f);
-  return b;
-}
-
 /* 5. The renderer: for each assignment and unit count, the trace written
 ** with 1 and with 2 threads (and small jobs, so they interleave) is the
 ** same file, and every ray in it equals tg_trace_ray of the pixel that
@@ -321,7 +310,7 @@ static void test_render(void) {
         fmt_tw_free(w);
       }
       size_t n0, n1;
-      uint8_t *b0 = slurp(path[0], &n0), *b1 = slurp(path[1], &n1);
+      char *b0 = t_slurp(path[0], &n0), *b1 = t_slurp(path[1], &n1);
       T_CHECK(b0 && b1 && n0 == n1 && !memcmp(b0, b1, n0));
       free(b0);
       free(b1);
