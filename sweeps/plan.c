@@ -203,7 +203,8 @@ sw_status sw_plan_build(const sw_spec *s, sw_plan **out, sw_diag *diag) {
   sw_status st = SW_OK;
   const sw_factor *tf = s->trace, *cf = s->cache;
   /* 1. */
-  for (size_t a = 0; a < tf[SW_T_SCENE].n && !st; a++)
+  for (size_t a = 0; a < tf[SW_T_SCENE].n && !st; a++) {
+    uint64_t fh = file_hash(tf[SW_T_SCENE].v[a]);   /* once per mesh, not per depth */
     for (size_t b = 0; b < tf[SW_T_DEPTH].n && !st; b++) {
       if (!(p->scenes = grow(p->scenes, &cap_s, p->nscenes + 1, sizeof *p->scenes))) {
         st = sw_fail(diag, SW_E_NOMEM, "out of memory");
@@ -213,11 +214,11 @@ sw_status sw_plan_build(const sw_spec *s, sw_plan **out, sw_diag *diag) {
       memset(sc, 0, sizeof *sc);
       snprintf(sc->scene, sizeof sc->scene, "%s", tf[SW_T_SCENE].v[a]);
       sc->depth = (unsigned)strtoul(tf[SW_T_DEPTH].v[b], NULL, 10);
-      uint64_t fh = file_hash(sc->scene);
       snprintf(text, sizeof text, "octrace %s scene|%s|%s%016" PRIx64 "|depth=%u|solid=%d",
                OCTRACE_VERSION, sc->scene, fh ? "file:" : "catalogue:", fh, sc->depth, s->solid);
       sc->key = key_of(text);
     }
+  }
   /* 2. The odometer walks res, tile, units, assign, traversal, precision,
   ** camera for each scene. */
   for (size_t si = 0; si < p->nscenes && !st; si++) {
