@@ -59,7 +59,7 @@ depths=${DEPTHS:-5 6 7 8 9 10 11 12}
 stop_s=${STOP_S:-60}
 res=1920x1080
 
-die() { printf '%s: %s\n' "$prog" "$*" >&2; exit 1; }
+. "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 usage_err() { printf '%s: %s\n' "$prog" "$*" >&2; exit 2; }
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }
 build=$1 out=$2
@@ -83,8 +83,6 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_depth_XXXXXX") || die "cannot create a te
 trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
 trap 'exit 1' INT TERM HUP
 
-now_us() { local t=$EPOCHREALTIME; echo $((10#${t%.*} * 1000000 + 10#${t#*.})); }
-us_s() { printf '%d.%03d' $(($1 / 1000000)) $((($1 % 1000000 + 500) / 1000)); }
 
 # run LABEL OUTFILE CMD...: CMD's stdout to OUTFILE, stderr to $tmp/err, its
 # wall time in microseconds to $wall_us, its peak RSS in KiB to $rss_kb
@@ -213,16 +211,7 @@ print(tot[0]["hit_rate"], tot[0]["osm_reads"], fits)' "$tmp/cs1.csv" 2>"$tmp/py.
   if [ "$vox_us" -gt $((stop_s * 1000000)) ]; then stopped="after $D:"; fi
 done
 
-load_end=$(cut -d' ' -f1-3 /proc/loadavg)
-machine_cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1)
-mem_gib=$(awk '/^MemTotal:/ {printf "%.0f", $2 / 1048576}' /proc/meminfo)
-src=$(cd -- "$(dirname -- "$0")/../.." && pwd)
-rev=""
-if git -C "$src" rev-parse --short HEAD >/dev/null 2>&1; then
-  rev=$(git -C "$src" rev-parse --short HEAD)
-  git -C "$src" diff-index --quiet HEAD -- 2>/dev/null || rev+=" plus uncommitted changes"
-fi
-cmdline=$(printf '%q ' bash "$0" "$@"); cmdline=${cmdline% }
+bench_facts "$@"
 
 # 5. The report.
 "$py" - "$tmp/rows.tsv" "$out.tmp" "$runs" "$cmdline" "$(nproc)" "${machine_cpu:-unknown CPU}" \

@@ -83,7 +83,7 @@ rates=(0.5 0.25 0.125 0.0625 0.03125 0.015625)
 floors=(65536 0)
 seed_rates=(0.125 0.015625)
 
-die() { printf '%s: %s\n' "$prog" "$*" >&2; exit 1; }
+. "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }
 build=$1 out=$2
 [[ $runs =~ ^[1-9][0-9]*$ ]] || { printf '%s: RUNS=%s: not a positive integer\n' "$prog" "$runs" >&2; exit 2; }
@@ -101,7 +101,6 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_sampling_XXXXXX") || die "cannot create a
 trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
 trap 'exit 1' INT TERM HUP
 
-now_us() { local t=$EPOCHREALTIME; echo $((10#${t%.*} * 1000000 + 10#${t#*.})); }
 
 # run LABEL OUTFILE CMD...: CMD's stdout to OUTFILE, stderr to $tmp/err, its
 # wall time in microseconds to $wall_us; dies with stderr's first line.
@@ -185,15 +184,7 @@ for s in "${scenes[@]}"; do
   done
 done
 
-load_end=$(cut -d' ' -f1-3 /proc/loadavg)
-machine_cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1)
-src=$(cd -- "$(dirname -- "$0")/../.." && pwd)
-rev=""
-if git -C "$src" rev-parse --short HEAD >/dev/null 2>&1; then
-  rev=$(git -C "$src" rev-parse --short HEAD)
-  git -C "$src" diff-index --quiet HEAD -- 2>/dev/null || rev+=" plus uncommitted changes"
-fi
-cmdline=$(printf '%q ' bash "$0" "$@"); cmdline=${cmdline% }
+bench_facts "$@"
 
 # 4. Aggregate and write the report.
 "$py" - "$tmp" "$out.tmp" "$runs" "$cmdline" "$(nproc)" "${machine_cpu:-unknown CPU}" \

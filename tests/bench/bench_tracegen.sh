@@ -48,13 +48,7 @@ runs=${RUNS:-3}
 check_rel=${CHECK_HITS_REL:-0.03}
 res_w=1920 res_h=1080
 
-# die MSG: one line on stderr, exit 1.  Called in a command substitution, it
-# also ends the script itself (TERM, whose trap exits 1 and cleans up).
-die() {
-  printf '%s: %s\n' "$prog" "$*" >&2
-  [ "$BASHPID" = "$$" ] || kill -TERM "$$"
-  exit 1
-}
+. "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }
 build=$1 out=$2
 [[ $runs =~ ^[1-9][0-9]*$ ]] || { printf '%s: RUNS=%s: not a positive integer\n' "$prog" "$runs" >&2; exit 2; }
@@ -74,10 +68,6 @@ tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_tracegen_XXXXXX") || die "cannot create a
 trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
 trap 'exit 1' INT TERM HUP
 
-# Microseconds since the epoch, from bash's EPOCHREALTIME (C locale: '.').
-now_us() { local t=$EPOCHREALTIME; echo $((10#${t%.*} * 1000000 + 10#${t#*.})); }
-# Seconds with 3 decimals from microseconds.
-us_s() { printf '%d.%03d' $(($1 / 1000000)) $((($1 % 1000000 + 500) / 1000)); }
 # Arithmetic on numbers this script has validated: calc EXPR FORMAT.
 calc() { "$py" -c 'import math, sys; print(format(eval(sys.argv[1], {"math": math}), sys.argv[2]))' "$1" "$2" \
   || die "arithmetic failed: $1"; }
@@ -269,15 +259,7 @@ pc2t=$(calc "$t2t / 2" .3f)
 met() { if [ "$(calc "$1 >= $2" d)" = 1 ]; then echo met; else echo "**not met**"; fi; }
 pct() { calc "100 * $1" .1f; }
 
-load_end=$(cut -d' ' -f1-3 /proc/loadavg)
-machine_cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1)
-src=$(cd -- "$(dirname -- "$0")/../.." && pwd)
-rev=""
-if git -C "$src" rev-parse --short HEAD >/dev/null 2>&1; then
-  rev=$(git -C "$src" rev-parse --short HEAD)
-  git -C "$src" diff-index --quiet HEAD -- 2>/dev/null || rev+=" plus uncommitted changes"
-fi
-cmdline=$(printf '%q ' bash "$0" "$@"); cmdline=${cmdline% }
+bench_facts "$@"
 
 # 5. The report.
 {
