@@ -8,8 +8,7 @@
 ** replay loop itself is in policy/engine.inc, compiled into each policy.
 **
 ** cs_cache_create:
-**   1. check the geometry (cs_level_check) and the policy's own needs
-**      (a power-of-two number of ways for tree-PLRU);
+**   1. check the geometry and the policy's own needs (cs_cache_check);
 **   2. allocate and clear the arrays; tags start at CS_NO_LINE;
 **   3. let the policy set up its state (ops->reset).
 */
@@ -20,15 +19,26 @@
 
 static int is_pow2(uint64_t x) { return x && !(x & (x - 1)); }
 
-cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
-  *out = NULL;
-  if (cs_level_check(l, NULL) != CS_OK || l->kind != CS_KIND_CACHE)  /* 1 */
-    return CS_E_GEOMETRY;
+/* Whether a cache of l can be made, without making it: the geometry
+** (cs_level_check) and the policy's own needs (a power-of-two number of
+** ways for tree-PLRU). */
+cs_status cs_cache_check(const cs_level_cfg *l) {
+  if (cs_level_check(l, NULL) != CS_OK || l->kind != CS_KIND_CACHE) return CS_E_GEOMETRY;
   const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
   uint64_t sets = cs_level_sets(l);
   uint64_t ways = l->lines / sets;
   if ((ops->flags & CS_POL_POW2_WAYS) && !is_pow2(ways)) return CS_E_GEOMETRY;
   if (ways > UINT32_MAX - 1) return CS_E_LIMIT;
+  return CS_OK;
+}
+
+cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
+  *out = NULL;
+  cs_status st = cs_cache_check(l);                                    /* 1 */
+  if (st) return st;
+  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  uint64_t sets = cs_level_sets(l);
+  uint64_t ways = l->lines / sets;
   cs_cache *c = calloc(1, sizeof *c);                                  /* 2 */
   if (!c) return CS_E_NOMEM;
   c->ops = ops;

@@ -58,6 +58,10 @@ uint64_t *cs_map_next(const cs_map *m, uint64_t *pos, uint64_t *key);
 /* Start loading the slot where key's probe begins (a hint; no effect on
 ** the content), for callers that know their keys ahead. */
 void cs_map_prefetch(const cs_map *m, uint64_t key);
+/* A zeroed array of `bytes` (huge pages when large: map.c, part 4), NULL
+** if out of memory; cs_big_free must be given the same size. */
+void *cs_big_calloc(size_t bytes);
+void cs_big_free(void *p, size_t bytes);
 
 /* ---- 3. one-pass curve engines ---- */
 
@@ -87,6 +91,13 @@ typedef struct cs_aa cs_aa;
 ** space, touched only where lines fall), which admits max_log2_sets 21 at
 ** 16 ways or 20 at 32. */
 #define CS_AA_MAX_TAGS (1ull << 26)
+/* Set counts whose sets have at most this many ways keep each set as a
+** plain array, most recent first, instead of a ring: a move to the front
+** shifts the entries before it (a miss shifts them all), but no ring head
+** is read, which at the fine set counts, whose sets are spread over
+** megabytes, saves a cache miss per access.  Default 16 (a shift of at
+** most 120 bytes); above, rings, whose misses cost no shift. */
+#define CS_AA_LINEAR_WAYS 16
 /* All-associativity LRU for sets 2^0 .. 2^max_log2_sets (index: low bits of
 ** the line) and ways 1..max_ways.  NULL when max_ways is 0, beyond
 ** CS_AA_MAX_TAGS, or out of memory. */
@@ -96,8 +107,22 @@ cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways);
 ** The tags, sum of 2^s * ways[s], must not exceed CS_AA_MAX_TAGS. */
 cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways);
 void cs_aa_free(cs_aa *a);
+/* Largest range of cs_aa_set_range, in lines (bits).  Default 2^30: a
+** 128 MiB bitmap of address space, of which only the pages that lines fall
+** in are touched; it covers the 1-node lines of depths up to 10 and the
+** 8-node lines of depths up to 11. */
+#define CS_AA_MAX_RANGE (1ull << 30)
+/* Declare that lines of [base, base + range) will be accessed (others may
+** be too): a bitmap then tells first accesses apart, which skip the
+** search.  Only before the first access; returns 0 (and nothing changes)
+** if range is 0 or over CS_AA_MAX_RANGE, or out of memory. */
+int cs_aa_set_range(cs_aa *a, uint64_t base, uint64_t range);
 /* Access line (any value but CS_NO_LINE). */
 void cs_aa_access(cs_aa *a, uint64_t line);
+/* Access lines[0..n) in order.  dist, when not NULL, holds the lines'
+** stack distances from cs_sd (CS_SD_COLD: a first access), which then
+** tell first accesses apart instead of the range's bitmap. */
+void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_t n);
 /* misses[s * max_ways + (w - 1)] so far, for w up to the ways of set
 ** count 2^s (max_ways: the most of any set count). */
 const uint64_t *cs_aa_misses(const cs_aa *a);
@@ -160,6 +185,7 @@ struct cs_policy_ops {
 };
 
 /* Create a cache of the level's geometry and policy (ops from l, or LRU). */
+cs_status cs_cache_check(const cs_level_cfg *l);
 cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out);
 void cs_cache_free(cs_cache *c);
 

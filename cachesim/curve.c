@@ -34,11 +34,18 @@
 **      form cs_sd_access_n prefetches the map slots of the lines ahead.
 **
 **   2. cs_aa, the all-associativity engine.  For every set count 2^s it
-**      keeps each set's LRU stack truncated to max_ways lines, most
-**      recent first; a line found at position p hits in every cache of
-**      that set count with more than p ways.  A line found at position 0
-**      is also at position 0 for every larger set count (inclusion), which
-**      ends the access early.
+**      keeps each set's LRU stack truncated to its ways, most recent
+**      first (a plain array for few ways, a ring for many); a line found
+**      at position p hits in every cache of that set count with more than
+**      p ways.  A line that is the most recent of its set at 2^s sets is
+**      so at every larger set count too (inclusion), where the access
+**      changes nothing: each access finds that boundary from the coarse
+**      end and works only on the set counts before it, fine to coarse,
+**      each search starting where the finer one left off.  A first access
+**      (known from a bitmap over the stream's possible lines, or from the
+**      stack distances when they are computed anyway) searches nothing.
+**      All stacks share one huge-page allocation: they are megabytes
+**      touched at random, and small-page faults cost more than the work.
 **
 **   3. Curve building: per (unit, level) one cs_sd, a distance histogram
 **      and optionally one cs_aa, fed from one decode pass of the unit's
@@ -323,22 +330,56 @@ void cs_sd_access_n(cs_sd *s, const uint64_t *lines, size_t n, uint64_t *dist) {
 
 /* ------------------------------------------- 2. all-associativity LRU */
 
+typedef struct aa_level {
+  uint64_t *tag;                 /* set k's stack at k * W: entries hold
+                                    ~line, 0 = empty (empties only at the
+                                    oldest end) */
+  uint8_t *head;                 /* W > CS_AA_LINEAR_WAYS: [2^s] the ring
+                                    head of each set (its most recent
+                                    entry; older ones follow, wrapping);
+                                    NULL: plain arrays, most recent at 0 */
+  uint64_t *hist;                /* [W + 1 ... ways + 1] of cs_aa.hist */
+  uint64_t mask;                 /* 2^s - 1 */
+  unsigned W;                    /* ways */
+  unsigned s;                    /* log2 of the set count */
+} aa_level;
+
 struct cs_aa {
   unsigned nlev;                 /* set counts 2^0 .. 2^(nlev-1) */
   unsigned ways;                 /* the most ways of any set count, >= 1 */
   unsigned *lw;                  /* [nlev] ways kept at set count 2^s; 0: the
                                     set count is not simulated */
-  uint64_t **tag;                /* [nlev] the stacks of set count 2^s: set k
-                                    at k * lw[s]; entries hold ~line, 0 =
-                                    empty; each stack is a ring whose most
-                                    recent entry is at its head, the older
-                                    ones after it (empties only at the
-                                    oldest end); NULL when lw[s] is 0 */
-  uint8_t **head;                /* [nlev][2^s] ring heads (ways <= 256) */
+  aa_level *L;                   /* [nsim] the simulated set counts, fewest
+                                    sets first */
+  void *block;                   /* every level's tags and heads, in one
+                                    allocation of block_bytes (huge pages) */
+  size_t block_bytes;
+  unsigned nsim;                 /* entries of L */
   uint64_t *hist;                /* [nlev * (ways + 1)]: accesses found at
-                                    position p (p = ways: not found) */
+                                    position p (p = ways: not found), except
+                                    the position-0 finds that mru counts
+                                    and the first accesses that cold does */
+  uint64_t *mru;                 /* [nsim + 1] mru[i]: accesses whose line
+                                    was the most recent of its set at
+                                    L[i..nsim) and not at L[i-1] */
+  uint64_t cold;                 /* first accesses: absent everywhere */
+  uint64_t *seen;                /* bit l - base: line l was accessed, for
+                                    lines of [base, base + range) (NULL:
+                                    no range set, first accesses are found
+                                    the slow way, by searching) */
+  uint64_t base, range;
   uint64_t *misses;              /* [nlev * ways], filled by cs_aa_misses */
 };
+
+/* Bytes of a level's tags and of its heads, each rounded to a cache line
+** within the shared block. */
+static size_t aa_tag_bytes(const aa_level *l) {
+  return (((size_t)l->mask + 1) * l->W * sizeof(uint64_t) + 63) & ~(size_t)63;
+}
+static size_t aa_head_bytes(const aa_level *l) {
+  return l->W > CS_AA_LINEAR_WAYS ? ((size_t)l->mask + 64) & ~(size_t)63 : 0;
+}
+static size_t aa_seen_bytes(const cs_aa *a) { return (size_t)(a->range / 64 + 1) * sizeof *a->seen; }
 
 cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
   if (nlev == 0 || nlev > 41) return NULL;
@@ -355,19 +396,31 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
   a->nlev = nlev;
   a->ways = wmax;
   a->lw = calloc(nlev, sizeof *a->lw);
-  a->tag = calloc(nlev, sizeof *a->tag);
-  a->head = calloc(nlev, sizeof *a->head);
+  a->L = calloc(nlev, sizeof *a->L);
   a->hist = calloc((size_t)nlev * (wmax + 1), sizeof *a->hist);
+  a->mru = calloc((size_t)nlev + 1, sizeof *a->mru);
   a->misses = calloc((size_t)nlev * wmax, sizeof *a->misses);
-  int ok = a->lw && a->tag && a->head && a->hist && a->misses;
-  /* calloc: the stacks are mapped lazily, so memory is touched only where
-  ** lines fall. */
+  int ok = a->lw && a->L && a->hist && a->mru && a->misses;
   for (unsigned s = 0; ok && s < nlev; s++) {
     a->lw[s] = ways[s];
     if (!ways[s]) continue;
-    a->tag[s] = calloc((size_t)(1ull << s) * ways[s], sizeof **a->tag);
-    a->head[s] = calloc((size_t)1 << s, 1);
-    ok = a->tag[s] && a->head[s];
+    aa_level *l = &a->L[a->nsim++];
+    l->s = s;
+    l->W = ways[s];
+    l->mask = (1ull << s) - 1;
+    l->hist = a->hist + (size_t)s * (wmax + 1);
+    a->block_bytes += aa_tag_bytes(l) + aa_head_bytes(l);
+  }
+  /* One block for all stacks, mapped lazily (cs_big_calloc), so memory is
+  ** touched only where lines fall. */
+  if (ok && !(a->block = cs_big_calloc(a->block_bytes))) ok = 0;
+  char *at = a->block;
+  for (unsigned i = 0; ok && i < a->nsim; i++) {
+    aa_level *l = &a->L[i];
+    l->tag = (uint64_t *)(void *)at;
+    at += aa_tag_bytes(l);
+    if (aa_head_bytes(l)) l->head = (uint8_t *)at;
+    at += aa_head_bytes(l);
   }
   if (!ok) {
     cs_aa_free(a);
@@ -385,76 +438,166 @@ cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways) {
 
 void cs_aa_free(cs_aa *a) {
   if (!a) return;
-  for (unsigned s = 0; s < a->nlev; s++) {
-    if (a->tag) free(a->tag[s]);
-    if (a->head) free(a->head[s]);
-  }
+  cs_big_free(a->block, a->block_bytes);
   free(a->lw);
-  free(a->tag);
-  free(a->head);
+  free(a->L);
   free(a->hist);
+  free(a->mru);
+  cs_big_free(a->seen, aa_seen_bytes(a));
   free(a->misses);
   free(a);
 }
 
-/* One access, for each simulated set count 2^s from the most sets to the
-** fewest.  Inclusion runs that way too: the line's position in its set of
-** 2^(s-1) sets is at least its position in its set of 2^s sets (the finer
-** set's lines are a subset of the coarser one's, in the same recency
-** order), and at least the finer stack's depth when it is absent there.
-**   1. Search the set's ring from position `from` (nothing before it can
-**      be the line), stopping at an empty entry or the end.
-**   2. Absent: count a miss, put the line at the head (a full ring's
-**      oldest entry is overwritten); the coarser sets are searched from
-**      this ring's depth on (and not at all once that depth reaches their
-**      own).
-**   3. Found at p: count it, move the line to the head, shifting the p
+int cs_aa_set_range(cs_aa *a, uint64_t base, uint64_t range) {
+  if (a->seen || range == 0 || range > CS_AA_MAX_RANGE) return 0;
+  /* A large bitmap is mapped lazily, so only the pages that lines fall in
+  ** cost memory. */
+  a->range = range;
+  if (!(a->seen = cs_big_calloc(aa_seen_bytes(a)))) { a->range = 0; return 0; }
+  a->base = base;
+  return 1;
+}
+
+/* Whether this is the first access of line (and mark it seen), when
+** the line is in the range; 0 (not known to be first) otherwise. */
+static inline int aa_first(cs_aa *a, uint64_t line) {
+  uint64_t i = line - a->base;
+  if (!a->seen || line < a->base || i >= a->range) return 0;
+  uint64_t bit = 1ull << (i & 63), *w = &a->seen[i >> 6];
+  int first = !(*w & bit);
+  *w |= bit;
+  return first;
+}
+
+/* The stack of line's set at level l, and (rings) its head. */
+static inline uint64_t *aa_set(const aa_level *l, uint64_t line, unsigned *h) {
+  uint64_t k = line & l->mask;
+  *h = l->head ? l->head[k] : 0;
+  return l->tag + k * l->W;
+}
+
+/* Put key at the front of a stack whose line is absent, dropping the
+** oldest entry of a full one. */
+static inline void aa_push(const aa_level *l, uint64_t line, uint64_t *st, unsigned h,
+                           uint64_t key) {
+  if (l->head) {
+    h = h ? h - 1 : l->W - 1;
+    st[h] = key;
+    l->head[line & l->mask] = (uint8_t)h;
+  } else {
+    memmove(st + 1, st, (l->W - 1) * sizeof *st);
+    st[0] = key;
+  }
+}
+
+/* One access; `first` is 1 when the line is known never to have been
+** accessed.  Three facts cut the work.  A line never accessed before is
+** absent from every stack: nothing to search (the deepest octree levels
+** are mostly such first reads).  And two facts about the stacks of 2^s
+** and 2^(s+1) sets (low index).  Inclusion: the line's set at 2^(s+1)
+** sets holds a subset of the lines of its set at 2^s, in the same recency
+** order, so the line's position there is at most its position at 2^s.
+** And so, if the line is the most recent of its set at 2^s sets (position
+** 0), it is at position 0 at every finer set count too, where an access
+** changes nothing.  Most accesses of an octree depth are such repeats at
+** all but the coarsest few set counts.
+**   0. A first access: count it in cold and put the line at the front of
+**      its set at every set count.
+**   1. Find the coarsest simulated set count at which the line is the most
+**      recent of its set (a scan of L from the coarse end, where the
+**      stacks are small and cached; the property holds for a suffix of
+**      L).  Count the access as a position-0 find of all of those at
+**      once, in mru[].
+**   2. For each coarser one, from the finest to the coarsest, the line is
+**      not at position 0: search its set's stack from position `from`
+**      (>= 1; nothing before it can be the line), stopping at an empty
+**      entry or the end.
+**   3. Absent: count a miss, put the line at the front; the coarser sets
+**      are searched from this stack's depth on (and not at all once that
+**      depth reaches their own).
+**   4. Found at p: count it, move the line to the front, shifting the p
 **      entries before it one place older; search the coarser sets from p. */
-void cs_aa_access(cs_aa *a, uint64_t line) {
-  const unsigned W1 = a->ways + 1;
+static inline void aa_access(cs_aa *a, uint64_t line, int first) {
   const uint64_t key = ~line;
   assert(key != 0);
-  unsigned from = 0;
-  for (unsigned s = a->nlev; s-- > 0;) {
-    const unsigned W = a->lw[s];
-    if (!W) continue;
-    uint64_t k = line & ((1ull << s) - 1);
-    uint64_t *st = a->tag[s] + k * W;
-    unsigned h = a->head[s][k];
+  unsigned h;
+  if (first) {                                                         /* 0 */
+    a->cold++;
+    for (unsigned i = 0; i < a->nsim; i++) {
+      const aa_level *l = &a->L[i];
+      uint64_t *st = aa_set(l, line, &h);
+      aa_push(l, line, st, h, key);
+    }
+    return;
+  }
+  unsigned lo = 0;                                                     /* 1 */
+  for (; lo < a->nsim; lo++) {
+    const uint64_t *st = aa_set(&a->L[lo], line, &h);
+    if (st[h] == key) break;
+  }
+  a->mru[lo]++;
+  unsigned from = 1;
+  for (unsigned i = lo; i-- > 0;) {
+    const aa_level *l = &a->L[i];
+    const unsigned W = l->W;
+    uint64_t *st = aa_set(l, line, &h);
     unsigned p = W;
-    if (from < W) {                                                    /* 1 */
-      for (unsigned q = from, i = h + from >= W ? h + from - W : h + from; q < W; q++) {
-        if (st[i] == key) { p = q; break; }
-        if (st[i] == 0) break;
-        if (++i == W) i = 0;
+    if (from < W) {                                                    /* 2 */
+      if (!l->head) {
+        for (unsigned q = from; q < W; q++) {
+          uint64_t v = st[q];
+          if (v == key) { p = q; break; }
+          if (v == 0) break;
+        }
+      } else {
+        for (unsigned q = from, j = h + from >= W ? h + from - W : h + from; q < W; q++) {
+          uint64_t v = st[j];
+          if (v == key) { p = q; break; }
+          if (v == 0) break;
+          if (++j == W) j = 0;
+        }
       }
     }
-    if (p == W) {                                                      /* 2 */
-      a->hist[s * W1 + a->ways]++;
-      h = h ? h - 1 : W - 1;
-      st[h] = key;
-      a->head[s][k] = (uint8_t)h;
+    if (p == W) {                                                      /* 3 */
+      l->hist[a->ways]++;
+      aa_push(l, line, st, h, key);
       if (W > from) from = W;
       continue;
     }
-    a->hist[s * W1 + p]++;                                             /* 3 */
-    unsigned i = h + p >= W ? h + p - W : h + p;
-    for (unsigned q = p; q > 0; q--) {
-      unsigned prev = i ? i - 1 : W - 1;
-      st[i] = st[prev];
-      i = prev;
+    l->hist[p]++;                                                      /* 4 */
+    if (!l->head) {
+      memmove(st + 1, st, p * sizeof *st);
+    } else {
+      unsigned j = h + p >= W ? h + p - W : h + p;
+      for (unsigned q = p; q > 0; q--) {
+        unsigned prev = j ? j - 1 : W - 1;
+        st[j] = st[prev];
+        j = prev;
+      }
     }
     st[h] = key;
     from = p;
   }
 }
 
-/* misses[s][w-1] = accesses found at a position >= w, or absent. */
+void cs_aa_access(cs_aa *a, uint64_t line) { aa_access(a, line, aa_first(a, line)); }
+
+void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_t n) {
+  if (dist)
+    for (size_t i = 0; i < n; i++) aa_access(a, lines[i], dist[i] == CS_SD_COLD);
+  else
+    for (size_t i = 0; i < n; i++) aa_access(a, lines[i], aa_first(a, lines[i]));
+}
+
+/* misses[s][w-1] = accesses found at a position >= w, or absent (first
+** accesses included).  Position-0 finds (hist[s][0], and mru[0..i] for
+** set count L[i].s) never miss. */
 const uint64_t *cs_aa_misses(const cs_aa *a) {
   const unsigned W = a->ways;
-  for (unsigned s = 0; s < a->nlev; s++) {
+  for (unsigned i = 0; i < a->nsim; i++) {
+    const unsigned s = a->L[i].s;
     const uint64_t *h = a->hist + s * (W + 1);
-    uint64_t run = h[W];
+    uint64_t run = h[W] + a->cold;
     for (unsigned w = W; w >= 1; w--) {
       a->misses[s * W + (w - 1)] = run;
       run += h[w - 1];
@@ -561,8 +704,9 @@ static int level_flush(level_acc *a, uint64_t *dist) {
     if (dist[i] == CS_SD_COLD) a->cold++;
     else if (!level_count(a, dist[i])) return 0;
   }
-  if (a->aa)
-    for (size_t i = 0; i < a->nbuf; i++) cs_aa_access(a->aa, a->buf[i]);
+  if (a->aa) {
+    cs_aa_access_n(a->aa, a->buf, dist, a->nbuf);
+  }
   a->nbuf = 0;
   return 1;
 }

@@ -24,8 +24,11 @@
 **   1. the struct, the hash and the invariant checker
 **   2. create, free, clear, growth
 **   3. upsert, find, erase, iteration
+**   4. big zeroed arrays (cs_big_calloc), which share the tables' huge-page
+**      rule
 */
 #include <assert.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <sys/mman.h>
 
@@ -260,4 +263,36 @@ uint64_t *cs_map_next(const cs_map *m, uint64_t *pos, uint64_t *key) {
   }
   *pos = m->mask + 1;
   return NULL;
+}
+
+/* ------------------------------------------------ 4. big zeroed arrays */
+
+/* Arrays of at least CS_MAP_HUGE_BYTES come straight from mmap, zeroed by
+** the kernel and marked for transparent huge pages: the all-associativity
+** stacks and bitmaps are tens of megabytes touched at random, and in a VM
+** a 4 KiB page fault costs several microseconds, so first touches in
+** small pages would cost more than the simulation (measured: half the time
+** of a 64-config batch).  Smaller arrays are calloc's. */
+void *cs_big_calloc(size_t bytes) {
+  if (CS_MAP_HUGE_BYTES == 0 || bytes < CS_MAP_HUGE_BYTES) return calloc(bytes ? bytes : 1, 1);
+  /* Map one huge page more than asked and trim both ends, so the array
+  ** starts on a huge-page boundary and every 2 MiB of it can be one page. */
+  const size_t H = CS_MAP_HUGE_BYTES, len = (bytes + H - 1) / H * H;
+  if (len > SIZE_MAX - H) return NULL;
+  char *p = mmap(NULL, len + H, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) return NULL;
+  size_t lead = (H - (uintptr_t)p % H) % H;
+  if (lead) munmap(p, lead);
+  if (H - lead) munmap(p + lead + len, H - lead);
+  p += lead;
+#ifdef MADV_HUGEPAGE
+  madvise(p, len, MADV_HUGEPAGE);          /* a hint: failure is harmless */
+#endif
+  return p;
+}
+
+void cs_big_free(void *p, size_t bytes) {
+  if (!p) return;
+  if (CS_MAP_HUGE_BYTES == 0 || bytes < CS_MAP_HUGE_BYTES) free(p);
+  else munmap(p, (bytes + CS_MAP_HUGE_BYTES - 1) / CS_MAP_HUGE_BYTES * CS_MAP_HUGE_BYTES);
 }

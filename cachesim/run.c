@@ -60,7 +60,9 @@
 **
 ** Memory is the caches, one block's streams (8 bytes per read), the stack
 ** distance state (about 30 bytes per distinct line), the all-associativity
-** stacks (2^(k+1) * ways * 8 bytes, mapped as touched) and, for OPT only,
+** stacks (2^(k+1) * ways * 8 bytes, mapped as touched) with their bitmap of
+** first accesses (one bit per line the depth can have, mapped as touched;
+** none above CS_AA_MAX_RANGE) and, for OPT only,
 ** 8 bytes per collapsed read of the unit's OPT streams.
 */
 #include "cs_internal.h"
@@ -353,7 +355,9 @@ static cs_status add_consumer(runner *R, size_t ci, int level, int how, long si,
   c->cfg = scale_level(l, rate);
   c->rate = rate;
   if (how == CS_HOW_SIMULATED) {
-    cs_status st = cs_cache_create(&c->cfg, &c->cache);
+    /* Checked now, made by make_caches() once group_aa() has taken the
+    ** levels the all-associativity pass answers: they never get one. */
+    cs_status st = cs_cache_check(&c->cfg);
     if (st) return st;
     if (l->policy && (l->policy->flags & CS_POL_NEXT_USE)) R->streams[si].need_next = 1;
   }
@@ -489,8 +493,6 @@ static cs_status group_aa(runner *R) {
     if (w > s->aa_lw[k]) s->aa_lw[k] = w;
     c->aa = 1;
     c->how = CS_HOW_CURVE;
-    cs_cache_free(c->cache);
-    c->cache = NULL;
     /* The rows still say `simulated`: the pass is an exact replay of every
     ** one of these caches, and a row's `how` must not depend on which other
     ** configs share its run. */
@@ -522,8 +524,24 @@ static cs_status stream_reserve(stream *s, size_t n) {
   return CS_OK;
 }
 
+/* The lines a stream of a trace of depth D can carry: [*base, *base +
+** *range).  Depth d's codes are [8^d, 2 * 8^d) (formats/morton.md); an
+** 8-node line is a code >> 3; a unified stream carries every depth's. */
+static void stream_lines(const stream *s, unsigned D, uint64_t *base, uint64_t *range) {
+  unsigned sh = s->line_nodes == 8 ? 3 : 0;
+  if (s->level < 0) {
+    *base = 0;
+    unsigned bits = 3 * (D - 1) + 1;           /* codes < 2 * 8^(D-1) */
+    *range = bits >= 63 ? UINT64_MAX : (1ull << bits) >> sh;
+    return;
+  }
+  unsigned d = (unsigned)s->level;
+  *base = (1ull << 3 * d) >> sh;
+  *range = *base ? *base : 1;
+}
+
 /* Reset a stream's per-unit state (keeping its buffers). */
-static cs_status stream_reset(stream *s, uint64_t footprint_hint) {
+static cs_status stream_reset(stream *s, unsigned depth, uint64_t footprint_hint) {
   s->n = 0;
   s->kept = s->base = 0;
   s->cold = 0;
@@ -537,14 +555,20 @@ static cs_status stream_reset(stream *s, uint64_t footprint_hint) {
   }
   cs_aa_free(s->aa);
   s->aa = NULL;
-  if (s->aa_ways && !(s->aa = cs_aa_create_levels(s->aa_log2 + 1, s->aa_lw)))
-    return CS_E_NOMEM;
+  if (s->aa_ways) {
+    if (!(s->aa = cs_aa_create_levels(s->aa_log2 + 1, s->aa_lw))) return CS_E_NOMEM;
+    /* The lines the stream can hold (a bitmap of first accesses when the
+    ** range is small enough; a pass without one is as exact, only slower). */
+    uint64_t base, range;
+    stream_lines(s, depth, &base, &range);
+    (void)cs_aa_set_range(s->aa, base, range);
+  }
   return CS_OK;
 }
 
 /* Job kind 2: feed a stream's block to its all-associativity pass. */
 static void aa_job(stream *s) {
-  for (size_t i = 0; i < s->n; i++) cs_aa_access(s->aa, s->buf[i]);
+  cs_aa_access_n(s->aa, s->buf, NULL, s->n);
 }
 
 /* Job kind 0: feed a stream's chunk to its stack-distance engine (or its
@@ -1353,11 +1377,12 @@ static int unit_invariants(const runner *R) {
 }
 #endif
 
-/* Reset every consumer's cache for a new unit. */
-static cs_status reset_caches(runner *R) {
+/* A fresh cache for every consumer that replays one, at the start of each
+** unit (caches are private to a unit). */
+static cs_status make_caches(runner *R) {
   for (size_t i = 0; i < R->ncons; i++) {
     consumer *c = &R->cons[i];
-    if (!c->cache) continue;
+    if (c->how != CS_HOW_SIMULATED) continue;
     cs_cache_free(c->cache);
     c->cache = NULL;
     cs_status st = cs_cache_create(&c->cfg, &c->cache);
@@ -1455,12 +1480,12 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
   if (!st && !dec) st = CS_E_NOMEM;
   for (uint32_t u = 0; u < R.h->units && !st; u++) {                  /* 3 */
     const fmt_unit_stats *us = fmt_tr_unit_stats(r, u);
-    if (u > 0) st = reset_caches(&R);
+    st = make_caches(&R);
     for (size_t i = 0; i < R.nstreams && !st; i++) {
       stream *s = &R.streams[i];
       uint64_t hint = s->level >= 0 ? us->level_footprint[s->level] : us->accesses;
       if (hint > us->accesses) hint = us->accesses;
-      st = stream_reset(s, hint + 16);
+      st = stream_reset(s, R.depth, hint + 16);
       R.last[i] = CS_NO_LINE;
       R.again[i] = 0;
     }

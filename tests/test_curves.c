@@ -302,22 +302,45 @@ static uint64_t *naive_aa(const uint64_t *str, size_t n, unsigned S, unsigned W)
   return m;
 }
 
+/* How a test feeds cs_aa its first accesses: not at all (it finds them
+** by searching), through a range's bitmap (which covers only the lower
+** half of the lines, so both kinds occur), or through stack distances. */
+typedef enum { AA_PLAIN, AA_RANGE, AA_DIST } aa_feed;
+
+static void aa_feed_lines(cs_aa *a, aa_feed feed, cs_sd *sd, const uint64_t *str, size_t n) {
+  if (feed != AA_DIST) {
+    for (size_t i = 0; i < n; i++) cs_aa_access(a, str[i]);
+    return;
+  }
+  uint64_t *dist = malloc((n ? n : 1) * sizeof *dist);
+  cs_sd_access_n(sd, str, n, dist);
+  cs_aa_access_n(a, str, dist, n);
+  free(dist);
+}
+
 static void test_aa_case(stream_kind kind, size_t n, uint64_t lines, unsigned S, unsigned W) {
   uint64_t *str = make_stream(kind, n, lines);
-  cs_aa *a = cs_aa_create(S, W);
-  if (!T_CHECK(a)) return;
-  uint64_t *want = naive_aa(str, n / 2, S, W);
-  for (size_t i = 0; i < n / 2; i++) cs_aa_access(a, str[i]);
-  const uint64_t *got = cs_aa_misses(a);
-  for (unsigned k = 0; k < (S + 1) * W; k++) T_EQ_U64(got[k], want[k]);
-  free(want);
-  /* Continue: the counts keep accumulating, and a second read agrees. */
-  want = naive_aa(str, n, S, W);
-  for (size_t i = n / 2; i < n; i++) cs_aa_access(a, str[i]);
-  got = cs_aa_misses(a);
-  for (unsigned k = 0; k < (S + 1) * W; k++) T_EQ_U64(got[k], want[k]);
-  free(want);
-  cs_aa_free(a);
+  for (int feed = AA_PLAIN; feed <= AA_DIST; feed++) {
+    cs_aa *a = cs_aa_create(S, W);
+    cs_sd *sd = cs_sd_create(0);
+    if (!T_CHECK(a && sd)) { cs_aa_free(a); cs_sd_free(sd); break; }
+    uint64_t top = 0;
+    for (size_t i = 0; i < n; i++) top = str[i] > top ? str[i] : top;
+    if (feed == AA_RANGE) T_CHECK(cs_aa_set_range(a, 0, top / 2 + 1));
+    uint64_t *want = naive_aa(str, n / 2, S, W);
+    aa_feed_lines(a, (aa_feed)feed, sd, str, n / 2);
+    const uint64_t *got = cs_aa_misses(a);
+    for (unsigned k = 0; k < (S + 1) * W; k++) T_EQ_U64(got[k], want[k]);
+    free(want);
+    /* Continue: the counts keep accumulating, and a second read agrees. */
+    want = naive_aa(str, n, S, W);
+    aa_feed_lines(a, (aa_feed)feed, sd, str + n / 2, n - n / 2);
+    got = cs_aa_misses(a);
+    for (unsigned k = 0; k < (S + 1) * W; k++) T_EQ_U64(got[k], want[k]);
+    free(want);
+    cs_aa_free(a);
+    cs_sd_free(sd);
+  }
   free(str);
 }
 
@@ -329,6 +352,11 @@ static void test_aa_levels_case(stream_kind kind, size_t n, uint64_t lines,
   uint64_t *str = make_stream(kind, n, lines);
   cs_aa *a = cs_aa_create_levels(nlev, lw);
   if (!T_CHECK(a)) { free(str); return; }
+  /* A range over every line: first accesses skip the search. */
+  uint64_t top = 0;
+  for (size_t i = 0; i < n; i++) top = str[i] > top ? str[i] : top;
+  T_CHECK(cs_aa_set_range(a, 0, top + 1));
+  T_CHECK(!cs_aa_set_range(a, 0, top + 1));         /* only once */
   unsigned W = 0;
   for (unsigned s = 0; s < nlev; s++) if (lw[s] > W) W = lw[s];
   for (size_t i = 0; i < n; i++) cs_aa_access(a, str[i]);
@@ -350,10 +378,12 @@ static void test_aa(void) {
     static const unsigned lw1[] = {8, 0, 2, 0, 0, 1, 4};
     static const unsigned lw2[] = {1, 16, 0, 3, 8, 0, 0, 2};
     static const unsigned lw3[] = {0, 0, 0, 0, 5};
+    static const unsigned lw4[] = {40, 0, CS_AA_LINEAR_WAYS + 1, CS_AA_LINEAR_WAYS, 3, 33};
     for (int k = 0; k < 4; k++) {
       test_aa_levels_case((stream_kind)k, 6000, 300, lw1, 7);
       test_aa_levels_case((stream_kind)k, 6000, 60, lw2, 8);
       test_aa_levels_case((stream_kind)k, 3000, 100, lw3, 5);
+      test_aa_levels_case((stream_kind)k, 6000, 400, lw4, 6);
     }
     static const unsigned none[] = {0, 0};
     T_CHECK(cs_aa_create_levels(2, none) == NULL);
@@ -361,12 +391,19 @@ static void test_aa(void) {
   for (int k = 0; k < 4; k++) {
     test_aa_case((stream_kind)k, 12000, 300, 5, 6);
     test_aa_case((stream_kind)k, 4000, 40, 3, 9);
+    /* Rings (ways over CS_AA_LINEAR_WAYS) as well as plain stacks. */
+    test_aa_case((stream_kind)k, 8000, 500, 3, CS_AA_LINEAR_WAYS + 24);
   }
   test_aa_case(S_UNIFORM, 3000, 5000, 7, 2);
   test_aa_case(S_ZIPF, 3000, 100, 0, 1);
   cs_aa_free(NULL);
   T_CHECK(cs_aa_create(4, 0) == NULL);
   T_CHECK(cs_aa_create(30, 16) == NULL);  /* beyond CS_AA_MAX_TAGS */
+  {
+    cs_aa *b = cs_aa_create(2, 2);
+    T_CHECK(b && !cs_aa_set_range(b, 0, 0) && !cs_aa_set_range(b, 0, CS_AA_MAX_RANGE + 1));
+    cs_aa_free(b);
+  }
   cs_aa *a = cs_aa_create(21, 16);        /* exactly at the documented limit */
   T_CHECK(a != NULL);
   if (a) cs_aa_access(a, 12345);
