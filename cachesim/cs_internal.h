@@ -99,29 +99,33 @@ typedef struct cs_aa cs_aa;
 ** most 120 bytes); above, rings, whose misses cost no shift. */
 #define CS_AA_LINEAR_WAYS 16
 /* All-associativity LRU for sets 2^0 .. 2^max_log2_sets (index: low bits of
-** the line) and ways 1..max_ways.  NULL when max_ways is 0, beyond
-** CS_AA_MAX_TAGS, or out of memory. */
-cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways);
+** the line) and ways 1..max_ways, over lines up to max_line (UINT64_MAX if
+** unknown; below 2^32 - 1 the stacks take 4 bytes an entry instead of 8).
+** NULL when max_ways is 0, beyond CS_AA_MAX_TAGS, or out of memory. */
+cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways, uint64_t max_line);
 /* The same with its own number of ways for each set count 2^s, s <
 ** nlev; a set count with 0 ways is not simulated (its misses read 0).
 ** The tags, sum of 2^s * ways[s], must not exceed CS_AA_MAX_TAGS. */
-cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways);
+cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways, uint64_t max_line);
 void cs_aa_free(cs_aa *a);
-/* Largest range of cs_aa_set_range, in lines (bits).  Default 2^30: a
-** 128 MiB bitmap of address space, of which only the pages that lines fall
-** in are touched; it covers the 1-node lines of depths up to 10 and the
-** 8-node lines of depths up to 11. */
-#define CS_AA_MAX_RANGE (1ull << 30)
-/* Declare that lines of [base, base + range) will be accessed (others may
-** be too): a bitmap then tells first accesses apart, which skip the
+/* The filter of cs_aa_expect: CS_AA_FILTER_BITS bits per expected line,
+** rounded up to a power of two, at most CS_AA_FILTER_MAX bits.  Defaults
+** 16 and 2^27 (16 MiB): about 6% of first accesses collide with an earlier
+** line's bit and take the search, which finds nothing; fewer bits save
+** memory (touched at random, so it all costs) and lose more first accesses
+** to the search. */
+#define CS_AA_FILTER_BITS 16
+#define CS_AA_FILTER_MAX (1ull << 27)
+/* Say that about `lines` distinct lines will be accessed: a filter of the
+** lines seen then tells most first accesses apart, and those skip the
 ** search.  Only before the first access; returns 0 (and nothing changes)
-** if range is 0 or over CS_AA_MAX_RANGE, or out of memory. */
-int cs_aa_set_range(cs_aa *a, uint64_t base, uint64_t range);
+** when called twice or out of memory. */
+int cs_aa_expect(cs_aa *a, uint64_t lines);
 /* Access line (any value but CS_NO_LINE). */
 void cs_aa_access(cs_aa *a, uint64_t line);
 /* Access lines[0..n) in order.  dist, when not NULL, holds the lines'
 ** stack distances from cs_sd (CS_SD_COLD: a first access), which then
-** tell first accesses apart instead of the range's bitmap. */
+** tell first accesses apart instead of the filter. */
 void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_t n);
 /* misses[s * max_ways + (w - 1)] so far, for w up to the ways of set
 ** count 2^s (max_ways: the most of any set count). */
@@ -208,6 +212,12 @@ static inline uint64_t cs_cache_set(const cs_cache *c, uint64_t line) {
 /* The line address of node code `code` for lines of line_nodes nodes. */
 static inline uint64_t cs_line_of(uint64_t code, uint32_t line_nodes) {
   return line_nodes == 8 ? code >> 3 : code;
+}
+
+/* The largest line of any node of depth d (< 21): depth d's codes are
+** [8^d, 2 * 8^d) (formats/morton.md). */
+static inline uint64_t cs_max_line(unsigned d, uint32_t line_nodes) {
+  return cs_line_of((2ull << (3 * d)) - 1, line_nodes);
 }
 
 /* splitmix64 step: the seeded generator of randomized policies and SHARDS. */

@@ -42,8 +42,9 @@
 **      changes nothing: each access finds that boundary from the coarse
 **      end and works only on the set counts before it, fine to coarse,
 **      each search starting where the finer one left off.  A first access
-**      (known from a bitmap over the stream's possible lines, or from the
-**      stack distances when they are computed anyway) searches nothing.
+**      (known from a one-hash Bloom filter of the lines seen, whose clear
+**      bit proves a line new, or from the stack distances when they are
+**      computed anyway) searches nothing.
 **      All stacks share one huge-page allocation: they are megabytes
 **      touched at random, and small-page faults cost more than the work.
 **
@@ -331,9 +332,10 @@ void cs_sd_access_n(cs_sd *s, const uint64_t *lines, size_t n, uint64_t *dist) {
 /* ------------------------------------------- 2. all-associativity LRU */
 
 typedef struct aa_level {
-  uint64_t *tag;                 /* set k's stack at k * W: entries hold
-                                    ~line, 0 = empty (empties only at the
-                                    oldest end) */
+  void *tag;                     /* set k's stack at k * W: entries
+                                    (uint32_t when narrow, else uint64_t)
+                                    hold ~line, 0 = empty (empties only at
+                                    the oldest end) */
   uint8_t *head;                 /* W > CS_AA_LINEAR_WAYS: [2^s] the ring
                                     head of each set (its most recent
                                     entry; older ones follow, wrapping);
@@ -355,6 +357,8 @@ struct cs_aa {
                                     allocation of block_bytes (huge pages) */
   size_t block_bytes;
   unsigned nsim;                 /* entries of L */
+  int narrow;                    /* 32-bit entries (max_line < 2^32 - 1) */
+  uint64_t max_line;             /* the largest line the caller promised */
   uint64_t *hist;                /* [nlev * (ways + 1)]: accesses found at
                                     position p (p = ways: not found), except
                                     the position-0 finds that mru counts
@@ -363,25 +367,33 @@ struct cs_aa {
                                     was the most recent of its set at
                                     L[i..nsim) and not at L[i-1] */
   uint64_t cold;                 /* first accesses: absent everywhere */
-  uint64_t *seen;                /* bit l - base: line l was accessed, for
-                                    lines of [base, base + range) (NULL:
-                                    no range set, first accesses are found
-                                    the slow way, by searching) */
-  uint64_t base, range;
+  uint64_t *seen;                /* filter of the lines accessed so far:
+                                    bit (l ^ l >> seen_shift) & seen_mask
+                                    is set for every accessed line l, so a
+                                    clear bit proves a first access (NULL:
+                                    first accesses are found by
+                                    searching).  The hash keeps the low
+                                    bits as they are: lines read together
+                                    are near in Morton order, and so are
+                                    their bits (a mixing hash was measured
+                                    8% slower, with no fewer collisions) */
+  uint64_t seen_mask;            /* bits of seen - 1 */
+  unsigned seen_shift;           /* log2 of the bits of seen */
   uint64_t *misses;              /* [nlev * ways], filled by cs_aa_misses */
 };
 
 /* Bytes of a level's tags and of its heads, each rounded to a cache line
 ** within the shared block. */
-static size_t aa_tag_bytes(const aa_level *l) {
-  return (((size_t)l->mask + 1) * l->W * sizeof(uint64_t) + 63) & ~(size_t)63;
+static size_t aa_tag_bytes(const cs_aa *a, const aa_level *l) {
+  size_t entry = a->narrow ? sizeof(uint32_t) : sizeof(uint64_t);
+  return (((size_t)l->mask + 1) * l->W * entry + 63) & ~(size_t)63;
 }
 static size_t aa_head_bytes(const aa_level *l) {
   return l->W > CS_AA_LINEAR_WAYS ? ((size_t)l->mask + 64) & ~(size_t)63 : 0;
 }
-static size_t aa_seen_bytes(const cs_aa *a) { return (size_t)(a->range / 64 + 1) * sizeof *a->seen; }
+static size_t aa_seen_bytes(const cs_aa *a) { return (size_t)(a->seen_mask / 64 + 1) * sizeof *a->seen; }
 
-cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
+cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways, uint64_t max_line) {
   if (nlev == 0 || nlev > 41) return NULL;
   unsigned wmax = 0;
   uint64_t tags = 0;
@@ -395,6 +407,8 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
   if (!a) return NULL;
   a->nlev = nlev;
   a->ways = wmax;
+  a->max_line = max_line;
+  a->narrow = max_line < UINT32_MAX;
   a->lw = calloc(nlev, sizeof *a->lw);
   a->L = calloc(nlev, sizeof *a->L);
   a->hist = calloc((size_t)nlev * (wmax + 1), sizeof *a->hist);
@@ -409,7 +423,7 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
     l->W = ways[s];
     l->mask = (1ull << s) - 1;
     l->hist = a->hist + (size_t)s * (wmax + 1);
-    a->block_bytes += aa_tag_bytes(l) + aa_head_bytes(l);
+    a->block_bytes += aa_tag_bytes(a, l) + aa_head_bytes(l);
   }
   /* One block for all stacks, mapped lazily (cs_big_calloc), so memory is
   ** touched only where lines fall. */
@@ -417,8 +431,8 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
   char *at = a->block;
   for (unsigned i = 0; ok && i < a->nsim; i++) {
     aa_level *l = &a->L[i];
-    l->tag = (uint64_t *)(void *)at;
-    at += aa_tag_bytes(l);
+    l->tag = at;
+    at += aa_tag_bytes(a, l);
     if (aa_head_bytes(l)) l->head = (uint8_t *)at;
     at += aa_head_bytes(l);
   }
@@ -429,11 +443,11 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways) {
   return a;
 }
 
-cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways) {
+cs_aa *cs_aa_create(unsigned max_log2_sets, unsigned max_ways, uint64_t max_line) {
   if (max_ways == 0 || max_log2_sets > 40) return NULL;
   unsigned w[41];
   for (unsigned s = 0; s <= max_log2_sets; s++) w[s] = max_ways;
-  return cs_aa_create_levels(max_log2_sets + 1, w);
+  return cs_aa_create_levels(max_log2_sets + 1, w, max_line);
 }
 
 void cs_aa_free(cs_aa *a) {
@@ -448,145 +462,52 @@ void cs_aa_free(cs_aa *a) {
   free(a);
 }
 
-int cs_aa_set_range(cs_aa *a, uint64_t base, uint64_t range) {
-  if (a->seen || range == 0 || range > CS_AA_MAX_RANGE) return 0;
-  /* A large bitmap is mapped lazily, so only the pages that lines fall in
-  ** cost memory. */
-  a->range = range;
-  if (!(a->seen = cs_big_calloc(aa_seen_bytes(a)))) { a->range = 0; return 0; }
-  a->base = base;
+int cs_aa_expect(cs_aa *a, uint64_t lines) {
+  if (a->seen) return 0;
+  uint64_t bits = 1ull << 12;
+  while (bits < CS_AA_FILTER_MAX && bits / CS_AA_FILTER_BITS < lines) bits *= 2;
+  a->seen_mask = bits - 1;
+  a->seen_shift = (unsigned)__builtin_ctzll(bits);
+  if (!(a->seen = cs_big_calloc(aa_seen_bytes(a)))) return 0;
   return 1;
 }
 
-/* Whether this is the first access of line (and mark it seen), when
-** the line is in the range; 0 (not known to be first) otherwise. */
+/* Whether this is known to be the first access of line (and mark it seen
+** in the filter); 0 when it is not, or when the filter cannot tell (a
+** collision, or no filter). */
 static inline int aa_first(cs_aa *a, uint64_t line) {
-  uint64_t i = line - a->base;
-  if (!a->seen || line < a->base || i >= a->range) return 0;
+  if (!a->seen) return 0;
+  uint64_t i = (line ^ line >> a->seen_shift) & a->seen_mask;
   uint64_t bit = 1ull << (i & 63), *w = &a->seen[i >> 6];
   int first = !(*w & bit);
   *w |= bit;
   return first;
 }
 
-/* The stack of line's set at level l, and (rings) its head. */
-static inline uint64_t *aa_set(const aa_level *l, uint64_t line, unsigned *h) {
-  uint64_t k = line & l->mask;
-  *h = l->head ? l->head[k] : 0;
-  return l->tag + k * l->W;
-}
+#define AA_KEY uint32_t
+#define AA_(x) aa32_##x
+#include "aa_engine.inc"
+#undef AA_KEY
+#undef AA_
+#define AA_KEY uint64_t
+#define AA_(x) aa64_##x
+#include "aa_engine.inc"
+#undef AA_KEY
+#undef AA_
 
-/* Put key at the front of a stack whose line is absent, dropping the
-** oldest entry of a full one. */
-static inline void aa_push(const aa_level *l, uint64_t line, uint64_t *st, unsigned h,
-                           uint64_t key) {
-  if (l->head) {
-    h = h ? h - 1 : l->W - 1;
-    st[h] = key;
-    l->head[line & l->mask] = (uint8_t)h;
-  } else {
-    memmove(st + 1, st, (l->W - 1) * sizeof *st);
-    st[0] = key;
-  }
+void cs_aa_access(cs_aa *a, uint64_t line) {
+  if (a->narrow) aa32_access(a, line, aa_first(a, line));
+  else aa64_access(a, line, aa_first(a, line));
 }
-
-/* One access; `first` is 1 when the line is known never to have been
-** accessed.  Three facts cut the work.  A line never accessed before is
-** absent from every stack: nothing to search (the deepest octree levels
-** are mostly such first reads).  And two facts about the stacks of 2^s
-** and 2^(s+1) sets (low index).  Inclusion: the line's set at 2^(s+1)
-** sets holds a subset of the lines of its set at 2^s, in the same recency
-** order, so the line's position there is at most its position at 2^s.
-** And so, if the line is the most recent of its set at 2^s sets (position
-** 0), it is at position 0 at every finer set count too, where an access
-** changes nothing.  Most accesses of an octree depth are such repeats at
-** all but the coarsest few set counts.
-**   0. A first access: count it in cold and put the line at the front of
-**      its set at every set count.
-**   1. Find the coarsest simulated set count at which the line is the most
-**      recent of its set (a scan of L from the coarse end, where the
-**      stacks are small and cached; the property holds for a suffix of
-**      L).  Count the access as a position-0 find of all of those at
-**      once, in mru[].
-**   2. For each coarser one, from the finest to the coarsest, the line is
-**      not at position 0: search its set's stack from position `from`
-**      (>= 1; nothing before it can be the line), stopping at an empty
-**      entry or the end.
-**   3. Absent: count a miss, put the line at the front; the coarser sets
-**      are searched from this stack's depth on (and not at all once that
-**      depth reaches their own).
-**   4. Found at p: count it, move the line to the front, shifting the p
-**      entries before it one place older; search the coarser sets from p. */
-static inline void aa_access(cs_aa *a, uint64_t line, int first) {
-  const uint64_t key = ~line;
-  assert(key != 0);
-  unsigned h;
-  if (first) {                                                         /* 0 */
-    a->cold++;
-    for (unsigned i = 0; i < a->nsim; i++) {
-      const aa_level *l = &a->L[i];
-      uint64_t *st = aa_set(l, line, &h);
-      aa_push(l, line, st, h, key);
-    }
-    return;
-  }
-  unsigned lo = 0;                                                     /* 1 */
-  for (; lo < a->nsim; lo++) {
-    const uint64_t *st = aa_set(&a->L[lo], line, &h);
-    if (st[h] == key) break;
-  }
-  a->mru[lo]++;
-  unsigned from = 1;
-  for (unsigned i = lo; i-- > 0;) {
-    const aa_level *l = &a->L[i];
-    const unsigned W = l->W;
-    uint64_t *st = aa_set(l, line, &h);
-    unsigned p = W;
-    if (from < W) {                                                    /* 2 */
-      if (!l->head) {
-        for (unsigned q = from; q < W; q++) {
-          uint64_t v = st[q];
-          if (v == key) { p = q; break; }
-          if (v == 0) break;
-        }
-      } else {
-        for (unsigned q = from, j = h + from >= W ? h + from - W : h + from; q < W; q++) {
-          uint64_t v = st[j];
-          if (v == key) { p = q; break; }
-          if (v == 0) break;
-          if (++j == W) j = 0;
-        }
-      }
-    }
-    if (p == W) {                                                      /* 3 */
-      l->hist[a->ways]++;
-      aa_push(l, line, st, h, key);
-      if (W > from) from = W;
-      continue;
-    }
-    l->hist[p]++;                                                      /* 4 */
-    if (!l->head) {
-      memmove(st + 1, st, p * sizeof *st);
-    } else {
-      unsigned j = h + p >= W ? h + p - W : h + p;
-      for (unsigned q = p; q > 0; q--) {
-        unsigned prev = j ? j - 1 : W - 1;
-        st[j] = st[prev];
-        j = prev;
-      }
-    }
-    st[h] = key;
-    from = p;
-  }
-}
-
-void cs_aa_access(cs_aa *a, uint64_t line) { aa_access(a, line, aa_first(a, line)); }
 
 void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_t n) {
-  if (dist)
-    for (size_t i = 0; i < n; i++) aa_access(a, lines[i], dist[i] == CS_SD_COLD);
-  else
-    for (size_t i = 0; i < n; i++) aa_access(a, lines[i], aa_first(a, lines[i]));
+  if (a->narrow) {
+    if (dist) for (size_t i = 0; i < n; i++) aa32_access(a, lines[i], dist[i] == CS_SD_COLD);
+    else for (size_t i = 0; i < n; i++) aa32_access(a, lines[i], aa_first(a, lines[i]));
+  } else {
+    if (dist) for (size_t i = 0; i < n; i++) aa64_access(a, lines[i], dist[i] == CS_SD_COLD);
+    else for (size_t i = 0; i < n; i++) aa64_access(a, lines[i], aa_first(a, lines[i]));
+  }
 }
 
 /* misses[s][w-1] = accesses found at a position >= w, or absent (first
@@ -801,7 +722,7 @@ static void curves_unit(curve_job *j, uint32_t u, fmt_decoder *dec) {
         if (hint > CS_CURVE_MAX_HINT) hint = CS_CURVE_MAX_HINT;
         a->sd = cs_sd_create(hint);
         a->buf = malloc(CS_CURVE_BLOCK * sizeof *a->buf);
-        if (a->sd && j->ways) a->aa = cs_aa_create(j->log2_sets, j->ways);
+        if (a->sd && j->ways) a->aa = cs_aa_create(j->log2_sets, j->ways, cs_max_line(d, j->line_nodes));
         if (!a->sd || !a->buf || (j->ways && !a->aa)) {
           o->st = CS_E_NOMEM;
           break;

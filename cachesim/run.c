@@ -60,9 +60,8 @@
 **
 ** Memory is the caches, one block's streams (8 bytes per read), the stack
 ** distance state (about 30 bytes per distinct line), the all-associativity
-** stacks (2^(k+1) * ways * 8 bytes, mapped as touched) with their bitmap of
-** first accesses (one bit per line the depth can have, mapped as touched;
-** none above CS_AA_MAX_RANGE) and, for OPT only,
+** stacks (2^(k+1) * ways * 8 bytes, mapped as touched) with their filter
+** of first accesses (CS_AA_FILTER_BITS per distinct line) and, for OPT only,
 ** 8 bytes per collapsed read of the unit's OPT streams.
 */
 #include "cs_internal.h"
@@ -524,22 +523,6 @@ static cs_status stream_reserve(stream *s, size_t n) {
   return CS_OK;
 }
 
-/* The lines a stream of a trace of depth D can carry: [*base, *base +
-** *range).  Depth d's codes are [8^d, 2 * 8^d) (formats/morton.md); an
-** 8-node line is a code >> 3; a unified stream carries every depth's. */
-static void stream_lines(const stream *s, unsigned D, uint64_t *base, uint64_t *range) {
-  unsigned sh = s->line_nodes == 8 ? 3 : 0;
-  if (s->level < 0) {
-    *base = 0;
-    unsigned bits = 3 * (D - 1) + 1;           /* codes < 2 * 8^(D-1) */
-    *range = bits >= 63 ? UINT64_MAX : (1ull << bits) >> sh;
-    return;
-  }
-  unsigned d = (unsigned)s->level;
-  *base = (1ull << 3 * d) >> sh;
-  *range = *base ? *base : 1;
-}
-
 /* Reset a stream's per-unit state (keeping its buffers). */
 static cs_status stream_reset(stream *s, unsigned depth, uint64_t footprint_hint) {
   s->n = 0;
@@ -556,12 +539,12 @@ static cs_status stream_reset(stream *s, unsigned depth, uint64_t footprint_hint
   cs_aa_free(s->aa);
   s->aa = NULL;
   if (s->aa_ways) {
-    if (!(s->aa = cs_aa_create_levels(s->aa_log2 + 1, s->aa_lw))) return CS_E_NOMEM;
-    /* The lines the stream can hold (a bitmap of first accesses when the
-    ** range is small enough; a pass without one is as exact, only slower). */
-    uint64_t base, range;
-    stream_lines(s, depth, &base, &range);
-    (void)cs_aa_set_range(s->aa, base, range);
+    unsigned top = s->level >= 0 ? (unsigned)s->level : depth - 1;  /* unified: every depth */
+    if (!(s->aa = cs_aa_create_levels(s->aa_log2 + 1, s->aa_lw, cs_max_line(top, s->line_nodes))))
+      return CS_E_NOMEM;
+    /* A filter of first accesses sized by the footprint (without one the
+    ** pass is as exact, only slower). */
+    (void)cs_aa_expect(s->aa, footprint_hint);
   }
   return CS_OK;
 }

@@ -303,9 +303,10 @@ static uint64_t *naive_aa(const uint64_t *str, size_t n, unsigned S, unsigned W)
 }
 
 /* How a test feeds cs_aa its first accesses: not at all (it finds them
-** by searching), through a range's bitmap (which covers only the lower
-** half of the lines, so both kinds occur), or through stack distances. */
-typedef enum { AA_PLAIN, AA_RANGE, AA_DIST } aa_feed;
+** by searching), through its filter (sized for a tenth of the lines, so
+** that many first accesses collide and take the search), or through stack
+** distances. */
+typedef enum { AA_PLAIN, AA_FILTER, AA_DIST } aa_feed;
 
 static void aa_feed_lines(cs_aa *a, aa_feed feed, cs_sd *sd, const uint64_t *str, size_t n) {
   if (feed != AA_DIST) {
@@ -318,15 +319,17 @@ static void aa_feed_lines(cs_aa *a, aa_feed feed, cs_sd *sd, const uint64_t *str
   free(dist);
 }
 
+/* Each case runs with 64-bit entries (no bound on the lines) and with
+** 32-bit ones (the stream's largest line as the bound), under each feed. */
 static void test_aa_case(stream_kind kind, size_t n, uint64_t lines, unsigned S, unsigned W) {
-  uint64_t *str = make_stream(kind, n, lines);
-  for (int feed = AA_PLAIN; feed <= AA_DIST; feed++) {
-    cs_aa *a = cs_aa_create(S, W);
+  uint64_t *str = make_stream(kind, n, lines), top = 0;
+  for (size_t i = 0; i < n; i++) top = str[i] > top ? str[i] : top;
+  for (int run = 0; run < 2 * (AA_DIST + 1); run++) {
+    int wide = run & 1, feed = run >> 1;
+    cs_aa *a = cs_aa_create(S, W, wide ? UINT64_MAX : top);
     cs_sd *sd = cs_sd_create(0);
     if (!T_CHECK(a && sd)) { cs_aa_free(a); cs_sd_free(sd); break; }
-    uint64_t top = 0;
-    for (size_t i = 0; i < n; i++) top = str[i] > top ? str[i] : top;
-    if (feed == AA_RANGE) T_CHECK(cs_aa_set_range(a, 0, top / 2 + 1));
+    if (feed == AA_FILTER) T_CHECK(cs_aa_expect(a, lines / 10));
     uint64_t *want = naive_aa(str, n / 2, S, W);
     aa_feed_lines(a, (aa_feed)feed, sd, str, n / 2);
     const uint64_t *got = cs_aa_misses(a);
@@ -349,14 +352,13 @@ static void test_aa_case(stream_kind kind, size_t n, uint64_t lines, unsigned S,
 ** coarse crosses stacks of different depths and gaps. */
 static void test_aa_levels_case(stream_kind kind, size_t n, uint64_t lines,
                                 const unsigned *lw, unsigned nlev) {
-  uint64_t *str = make_stream(kind, n, lines);
-  cs_aa *a = cs_aa_create_levels(nlev, lw);
-  if (!T_CHECK(a)) { free(str); return; }
-  /* A range over every line: first accesses skip the search. */
-  uint64_t top = 0;
+  uint64_t *str = make_stream(kind, n, lines), top = 0;
   for (size_t i = 0; i < n; i++) top = str[i] > top ? str[i] : top;
-  T_CHECK(cs_aa_set_range(a, 0, top + 1));
-  T_CHECK(!cs_aa_set_range(a, 0, top + 1));         /* only once */
+  cs_aa *a = cs_aa_create_levels(nlev, lw, kind & 1 ? UINT64_MAX : top);
+  if (!T_CHECK(a)) { free(str); return; }
+  /* A filter for every line: most first accesses skip the search. */
+  T_CHECK(cs_aa_expect(a, lines));
+  T_CHECK(!cs_aa_expect(a, lines));                 /* only once */
   unsigned W = 0;
   for (unsigned s = 0; s < nlev; s++) if (lw[s] > W) W = lw[s];
   for (size_t i = 0; i < n; i++) cs_aa_access(a, str[i]);
@@ -386,7 +388,7 @@ static void test_aa(void) {
       test_aa_levels_case((stream_kind)k, 6000, 400, lw4, 6);
     }
     static const unsigned none[] = {0, 0};
-    T_CHECK(cs_aa_create_levels(2, none) == NULL);
+    T_CHECK(cs_aa_create_levels(2, none, UINT64_MAX) == NULL);
   }
   for (int k = 0; k < 4; k++) {
     test_aa_case((stream_kind)k, 12000, 300, 5, 6);
@@ -397,14 +399,9 @@ static void test_aa(void) {
   test_aa_case(S_UNIFORM, 3000, 5000, 7, 2);
   test_aa_case(S_ZIPF, 3000, 100, 0, 1);
   cs_aa_free(NULL);
-  T_CHECK(cs_aa_create(4, 0) == NULL);
-  T_CHECK(cs_aa_create(30, 16) == NULL);  /* beyond CS_AA_MAX_TAGS */
-  {
-    cs_aa *b = cs_aa_create(2, 2);
-    T_CHECK(b && !cs_aa_set_range(b, 0, 0) && !cs_aa_set_range(b, 0, CS_AA_MAX_RANGE + 1));
-    cs_aa_free(b);
-  }
-  cs_aa *a = cs_aa_create(21, 16);        /* exactly at the documented limit */
+  T_CHECK(cs_aa_create(4, 0, UINT64_MAX) == NULL);
+  T_CHECK(cs_aa_create(30, 16, UINT64_MAX) == NULL);  /* beyond CS_AA_MAX_TAGS */
+  cs_aa *a = cs_aa_create(21, 16, UINT64_MAX);        /* exactly at the documented limit */
   T_CHECK(a != NULL);
   if (a) cs_aa_access(a, 12345);
   if (a) T_EQ_U64(cs_aa_misses(a)[21 * 16 + 15], 1);
