@@ -700,13 +700,10 @@ static void curves_unit(curve_job *j, uint32_t u, fmt_decoder *dec) {
     }
     fmt_chunk c;
     fmt_error err;
-    fmt_status fs = fmt_tr_decode(j->r, ci, dec, &c, &err);
-    if (fs != FMT_OK) {
-      char buf[160];
-      o->st = fs == FMT_E_NOMEM ? CS_E_NOMEM : CS_E_TRACE;
-      snprintf(o->msg, sizeof o->msg, "%s", fmt_error_format(&err, buf, sizeof buf));
-      break;
-    }
+    /* A window of whole rays at a time (memory stays at a window). */
+    fmt_status fs = fmt_tr_window_begin(j->r, ci, dec, 0, &err);
+    while (fs == FMT_OK && o->st == CS_OK &&
+           (fs = fmt_tr_window_next(j->r, dec, &c, &err)) == FMT_OK && c.ray_count)
     for (uint32_t i = 0; i < c.access_count; i++) {
       uint64_t code = c.codes[i];
       unsigned d = fmt_morton_depth(code);
@@ -736,6 +733,11 @@ static void curves_unit(curve_job *j, uint32_t u, fmt_decoder *dec) {
         o->st = CS_E_NOMEM;
         break;
       }
+    }
+    if (fs != FMT_OK && o->st == CS_OK) {
+      char buf[160];
+      o->st = fs == FMT_E_NOMEM ? CS_E_NOMEM : CS_E_TRACE;
+      snprintf(o->msg, sizeof o->msg, "%s", fmt_error_format(&err, buf, sizeof buf));
     }
   }
 

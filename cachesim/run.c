@@ -43,9 +43,9 @@
 ** independent; each consumer's cache is reset between units):
 **   1. if a consumer needs next-use times (OPT), walk the unit's chunks
 **      backwards once and build each such stream's next-use table;
-**   2. decode each chunk of the unit and split its codes, CS_BLOCK at a
-**      time, into the streams (cutting runs, sampling), counting reads
-**      per depth;
+**   2. decode each chunk of the unit a window of whole rays (about
+**      CS_BLOCK reads) at a time and split its codes into the streams
+**      (cutting runs, sampling), counting reads per depth;
 **   3. run the block's jobs on the thread pool: each stream's stack
 **      distances (if needed) and all-associativity pass, and each
 **      consumer's cache over its stream;
@@ -818,7 +818,7 @@ static cs_status split_block(runner *R, const uint64_t *codes, size_t n, uint64_
     stream *s = &R->streams[i];
     s->base += s->n;
     s->n = 0;
-    cs_status st = stream_reserve(s, n);
+    cs_status st = stream_reserve(s, CS_BLOCK);   /* once: n <= CS_BLOCK */
     if (st) return st;
   }
   if (R->simple) {
@@ -1483,20 +1483,25 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
       count = 0;
       memcpy(per_depth, us->level_accesses, sizeof per_depth);
     }
+    /* A chunk is decoded a window (about CS_BLOCK reads of whole rays) at
+    ** a time: memory stays at a window however big the chunks are, and
+    ** the window is still in the cache when it is split. */
     for (size_t k = first; k < first + count && !st; k++) {
       fmt_chunk ch;
       fmt_error fe;
       memset(&fe, 0, sizeof fe);
-      if (fmt_tr_decode(r, k, dec, &ch, &fe)) {
+      fmt_status fs = fmt_tr_window_begin(r, k, dec, CS_BLOCK, &fe);
+      while (!fs && !st && !(fs = fmt_tr_window_next(r, dec, &ch, &fe)) && ch.ray_count) {
+        for (uint32_t b = 0; b < ch.access_count && !st; b += CS_BLOCK) {
+          uint32_t m = ch.access_count - b < CS_BLOCK ? ch.access_count - b : CS_BLOCK;
+          if ((st = split_block(&R, ch.codes + b, m, per_depth))) break;
+          run_jobs(&R);
+          if (R.failed) st = CS_E_NOMEM;
+        }
+      }
+      if (fs) {
         char buf[200];
         st = cs_fail(diag, CS_E_TRACE, "%s", fmt_error_format(&fe, buf, sizeof buf));
-        break;
-      }
-      for (uint32_t b = 0; b < ch.access_count && !st; b += CS_BLOCK) {
-        uint32_t m = ch.access_count - b < CS_BLOCK ? ch.access_count - b : CS_BLOCK;
-        if ((st = split_block(&R, ch.codes + b, m, per_depth))) break;
-        run_jobs(&R);
-        if (R.failed) st = CS_E_NOMEM;
       }
     }
     if (st) break;

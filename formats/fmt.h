@@ -319,6 +319,20 @@ void fmt_decoder_free(fmt_decoder *d);
 fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d,
                          fmt_chunk *out, fmt_error *err);
 
+/* Decode chunk i a window of whole rays at a time, so that memory stays at
+** a window whatever the chunk's size: fmt_tr_window_begin reads, checks
+** and unpacks the chunk (as fmt_tr_decode does), then each
+** fmt_tr_window_next fills *out with the next rays, about `reads` reads of
+** them (0: FMT_WINDOW_READS; a longer ray comes whole), until a window
+** with ray_count 0 says the chunk is done.  Every check of fmt_tr_decode
+** is made, the count checks at the chunk's end.  A window's hit_count is
+** 0 (hits are counted per chunk); its first_ray is its first ray's.
+** The window stays valid until the decoder's next call. */
+#define FMT_WINDOW_READS 65536u
+fmt_status fmt_tr_window_begin(fmt_trace_reader *r, size_t i, fmt_decoder *d, size_t reads,
+                               fmt_error *err);
+fmt_status fmt_tr_window_next(fmt_trace_reader *r, fmt_decoder *d, fmt_chunk *out, fmt_error *err);
+
 /* Called once per chunk by fmt_tr_decode_all, from worker threads, in no
 ** fixed order (file order when threads == 1).  A nonzero return stops the
 ** walk, and fmt_tr_decode_all returns FMT_E_STATE with what = "stopped". */

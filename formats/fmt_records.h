@@ -55,6 +55,44 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
                           uint32_t R, uint32_t A, uint64_t *codes,
                           uint32_t *ray_start, const char **what);
 
+/* Resumable decoder of one stream, a window of whole rays at a time. */
+typedef struct fmt_rdec {
+  const uint8_t *p, *end;        /* symbols not yet decoded */
+  const uint8_t *q, *qend;       /* prefix mode: copy counts not yet read */
+  unsigned D;                    /* the trace's depth */
+  int P;                         /* prefix mode */
+  uint32_t R, rays;              /* rays of the chunk; begun so far */
+  uint64_t A, done;              /* reads of the chunk; in past windows */
+  uint64_t prev;                 /* last code, 0 when none */
+  size_t last_off, last_len;     /* prefix mode: where the last window's
+                                    last ray sits in the buffer, and its
+                                    length (the source of the next copy) */
+} fmt_rdec;
+
+/* A window: rays [first_ray, first_ray + rays) of the chunk, ray i at
+** codes[ray_start[i] .. ray_start[i + 1]), reads codes in all. */
+typedef struct fmt_view {
+  const uint64_t *codes;
+  const uint32_t *ray_start;
+  uint32_t rays;
+  size_t reads;
+  uint32_t first_ray;
+} fmt_view;
+
+/* Start decoding stream s of len bytes: trace depth D, prefix mode P, R
+** rays and A reads promised by the chunk.  Errors as fmt_rec_decode. */
+fmt_status fmt_rdec_init(fmt_rdec *s, const uint8_t *stream, size_t len, unsigned D, int P,
+                         uint32_t R, uint32_t A, const char **what);
+/* Decode the next window into codes (cap entries) and ray_start (rcap
+** entries), passing the same buffers (or grown copies of them, contents
+** kept) every time.  A window holds as many whole rays as fit, and at the
+** end of the stream the rest, checked against the chunk's counts; after
+** it, windows are empty (v->rays = v->reads = 0).  FMT_E_LIMIT: not one
+** ray fits, nothing was consumed; call again with bigger buffers.  Other
+** errors as fmt_rec_decode. */
+fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *ray_start,
+                           size_t rcap, fmt_view *v, const char **what);
+
 /* Exact set of node codes, with a count per depth.  A code c != 1 is kept
 ** as one bit, octant(c), of the 8-bit mask of its parent p = c >> 3, and
 ** masks are stored in blocks of 64 consecutive parents (p >> 6 names the
@@ -82,6 +120,9 @@ void fmt_nodeset_init(fmt_nodeset *s);
 void fmt_nodeset_free(fmt_nodeset *s);
 /* Insert; returns FMT_E_NOMEM when it cannot grow. */
 fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code);
+/* Insert codes[0 .. n), in order (one call per ray in the writer, so the
+** per-code work inlines); stops at the first failure. */
+fmt_status fmt_nodeset_add_n(fmt_nodeset *s, const uint64_t *codes, size_t n);
 /* Insert every code of another set. */
 fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src);
 #endif

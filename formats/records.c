@@ -6,7 +6,9 @@
 ** the spec in the decoder's inner loop, cheap enough to stay there:
 **
 **   fmt_renc_ray()    encodes one ray onto a chunk's stream
+**   fmt_rdec_*()      decodes a stream a window of whole rays at a time
 **   fmt_rec_decode()  decodes a whole stream into codes and ray offsets
+**                     (one window as big as the chunk)
 **   fmt_nodeset_*     an exact hash set of codes, counting per depth
 **
 ** The decoder never trusts the stream: every symbol is checked against the
@@ -112,42 +114,72 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
 
 /* ---------------------------------------------------------------- decoder */
 
-/* Decode a stream (trace_records.md).
-**   0. In prefix mode, split off the copy-count section.
+/* Start decoding a stream (trace_records.md).
+**   0. In prefix mode, split off the copy-count section. */
+fmt_status fmt_rdec_init(fmt_rdec *s, const uint8_t *stream, size_t len, unsigned D, int P,
+                         uint32_t R, uint32_t A, const char **what) {
+  assert(D >= 1 && D <= FMT_MORTON_MAX_DEPTH);
+  memset(s, 0, sizeof *s);
+  s->p = stream;
+  s->end = stream + len;
+  s->D = D;
+  s->P = P;
+  s->R = R;
+  s->A = A;
+  if (P) {                                                             /* 0 */
+    uint64_t nq;
+    size_t used = fmt_get_varint(s->p, s->end, &nq);
+    if (!used || nq > (uint64_t)(s->end - s->p - used)) { *what = "bad count section length"; return FMT_E_SYMBOL; }
+    s->q = s->p + used;
+    s->qend = s->q + nq;
+    s->p = s->qend;
+  }
+  return FMT_OK;
+}
+
+/* Decode the next window of whole rays into codes[] (cap codes; the
+** window's codes follow a copy of the previous window's last ray, the
+** source of prefix copies) and ray_start[] (rcap offsets).
 **   1. STEP, the common case, is decoded inline: the parent of the new
 **      code is t = prev >> 3k, and rules 2 and 3 together say
 **      1 <= t < 2^(3(D-1)) (t = 0 when prev is 0 or k > depth(prev); the
 **      bound keeps the child's depth below D), one unsigned compare.  Runs
 **      of STEPs skip the bounds check on codes, see below.
 **   2. ROOT and JUMP check rule 6 (a ray must be open) and rule 3.
-**   3. RAY records the offset, and in prefix mode copies the first n codes
-**      of the previous ray (rule 5).
-**   4. At the end the counts must match exactly (rule 7). */
-fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
-                          uint32_t R, uint32_t A, uint64_t *codes,
-                          uint32_t *ray_start, const char **what) {
-  const uint8_t *p = s, *end = s + len;
-  const uint8_t *q = NULL, *qend = NULL; /* prefix mode: the count section */
-  uint64_t *out = codes, *const oend = codes + A;
-  uint64_t prev = 0;                /* last code, 0 when none */
-  /* A STEP's parent t = prev >> 3k must be a node, 1 <= t, whose child
-  ** has depth < D, t < 2^(3(D-1)): one unsigned compare of t - 1. */
-  const uint64_t tlim = (1ull << (3 * (D - 1))) - 1;
-  uint32_t rays = 0;
+**   3. RAY ends the ray before it, so the decoder notes its state there
+**      (the window may end at it), records the offset, and in prefix mode
+**      copies the first n codes of the previous ray (rule 5).
+**   4. Out of room for a read: if the buffer had room for every read the
+**      chunk still promised, there are too many (rule 7).  Otherwise, and
+**      when ray_start is full, the window ends at the last RAY and the
+**      next window decodes the ray open there again; with no complete ray
+**      the caller must offer a bigger buffer (FMT_E_LIMIT).
+**   5. At the end of the stream the counts must match exactly (rule 7).
+** The inner loops are the whole-stream decoder's; a window costs a few
+** stores per ray more. */
+fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *ray_start,
+                           size_t rcap, fmt_view *v, const char **what) {
+  const size_t keep = s->last_len;
+  if (keep >= cap) return FMT_E_LIMIT;
+  if (keep && s->last_off) memmove(codes, codes + s->last_off, keep * sizeof *codes);
+  s->last_off = 0;                  /* the kept ray now leads the buffer */
+  uint64_t *const base = codes + keep;
+  const uint8_t *p = s->p, *const end = s->end, *q = s->q, *const qend = s->qend;
+  uint64_t prev = s->prev;
+  const uint64_t tlim = (1ull << (3 * (s->D - 1))) - 1;
+  const uint64_t promised = s->A - s->done;       /* reads still to come */
+  const int all_fit = (uint64_t)(cap - keep) >= promised;
+  uint64_t *out = base;
+  uint64_t *const oend = all_fit ? base + promised : codes + cap;
+  uint32_t rays = s->rays, nr = 0;
   uint64_t *cur = codes;            /* start of the open ray */
   size_t last_len = 0;              /* length of the ray before it */
   const uint64_t *last = codes;
+  /* The state at this window's last RAY, where it may end. */
+  const uint8_t *mp = p, *mq = q;
+  uint64_t mprev = prev, *mout = base;
+  uint32_t mnr = 0;
 
-  assert(D >= 1 && D <= FMT_MORTON_MAX_DEPTH);
-  /* 0. */
-  if (P) {
-    uint64_t nq;
-    size_t used = fmt_get_varint(p, end, &nq);
-    if (!used || nq > (uint64_t)(end - p - used)) { *what = "bad count section length"; return FMT_E_SYMBOL; }
-    q = p + used;
-    qend = q + nq;
-    p = qend;
-  }
   while (p < end) {
     /* 1. A run of STEPs.  Each takes one byte and gives one code, so the
     ** next min(end - p, oend - out) bytes cannot overflow codes. */
@@ -167,11 +199,11 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
     }
     if (p == end) break;
     unsigned sym = *p++;
-    if (UNLIKELY(sym < FMT_SYM_STEP_END)) goto too_many; /* the run stopped at oend */
+    if (UNLIKELY(sym < FMT_SYM_STEP_END)) goto no_room; /* the run stopped at oend */
     switch (sym) {
       case FMT_SYM_ROOT: /* 2. */
         if (UNLIKELY(!rays)) goto no_ray;
-        if (UNLIKELY(out == oend)) goto too_many;
+        if (UNLIKELY(out == oend)) goto no_room;
         prev = 1;
         *out++ = 1;
         break;
@@ -181,28 +213,35 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
         if (!used) { *what = "bad JUMP varint"; return FMT_E_SYMBOL; }
         p += used;
         if (UNLIKELY(!rays)) goto no_ray;
-        if (!fmt_morton_valid(c) || fmt_morton_depth(c) >= D) {
+        if (!fmt_morton_valid(c) || fmt_morton_depth(c) >= s->D) {
           *what = "JUMP to a code outside the octree";
           return FMT_E_SYMBOL;
         }
-        if (UNLIKELY(out == oend)) goto too_many;
+        if (UNLIKELY(out == oend)) goto no_room;
         prev = c;
         *out++ = c;
         break;
       }
       case FMT_SYM_RAY: /* 3. */
-        if (UNLIKELY(rays == R)) { *what = "more rays than the chunk holds"; return FMT_E_CORRUPT; }
+        if (UNLIKELY(rays == s->R)) { *what = "more rays than the chunk holds"; return FMT_E_CORRUPT; }
+        mp = p - 1;
+        mq = q;
+        mprev = prev;
+        mout = out;
+        mnr = nr;
+        if (UNLIKELY(nr + 1 >= rcap)) goto window_end;
         last = cur;
         last_len = rays ? (size_t)(out - cur) : 0;
         cur = out;
-        ray_start[rays++] = (uint32_t)(out - codes);
-        if (P) {
+        ray_start[nr++] = (uint32_t)(out - base);
+        rays++;
+        if (s->P) {
           uint64_t n;
           size_t used = fmt_get_varint(q, qend, &n);
           if (!used) { *what = "bad RAY copy count"; return FMT_E_SYMBOL; }
           q += used;
           if (n > last_len) { *what = "RAY copies more than the previous ray"; return FMT_E_SYMBOL; }
-          if (n > (uint64_t)(oend - out)) goto too_many;
+          if (n > (uint64_t)(oend - out)) goto no_room;
           if (n) {
             memcpy(out, last, (size_t)n * sizeof *out);
             out += n;
@@ -215,18 +254,56 @@ fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
         return FMT_E_SYMBOL;
     }
   }
-  /* 4. */
+  /* 5. */
   if (q != qend) { *what = "unused copy counts"; return FMT_E_CORRUPT; }
-  if (rays != R) { *what = "fewer rays than the chunk holds"; return FMT_E_CORRUPT; }
-  if (out != oend) { *what = "fewer reads than the chunk holds"; return FMT_E_CORRUPT; }
-  ray_start[R] = A;
+  if (rays != s->R) { *what = "fewer rays than the chunk holds"; return FMT_E_CORRUPT; }
+  if ((uint64_t)(out - base) != promised) { *what = "fewer reads than the chunk holds"; return FMT_E_CORRUPT; }
+  mp = p;
+  mq = q;
+  mprev = prev;
+  mout = out;
+  mnr = nr;
+  goto finish;
+
+no_room: /* 4. */
+  if (all_fit) { *what = "more reads than the chunk holds"; return FMT_E_CORRUPT; }
+window_end:
+  if (mnr == 0) return FMT_E_LIMIT;          /* not one whole ray fits */
+finish:
+  ray_start[mnr] = (uint32_t)(mout - base);
+  v->codes = base;
+  v->ray_start = ray_start;
+  v->rays = mnr;
+  v->reads = (size_t)(mout - base);
+  v->first_ray = s->rays;
+  /* The window's last ray, for the next window's prefix copies. */
+  s->last_off = s->P ? (size_t)keep + ray_start[mnr - (mnr > 0)] : 0;
+  s->last_len = s->P && mnr ? (size_t)(mout - base) - ray_start[mnr - 1] : 0;
+  s->p = mp;
+  s->q = mq;
+  s->prev = mprev;
+  s->rays += mnr;
+  s->done += (uint64_t)(mout - base);
   return FMT_OK;
-too_many:
-  *what = "more reads than the chunk holds";
-  return FMT_E_CORRUPT;
 no_ray:
   *what = "read before the first RAY";
   return FMT_E_SYMBOL;
+}
+
+/* The whole stream in one window, into buffers sized for it. */
+fmt_status fmt_rec_decode(const uint8_t *s, size_t len, unsigned D, int P,
+                          uint32_t R, uint32_t A, uint64_t *codes,
+                          uint32_t *ray_start, const char **what) {
+  fmt_rdec st;
+  fmt_status e = fmt_rdec_init(&st, s, len, D, P, R, A, what);
+  if (e) return e;
+  fmt_view v;
+  /* Room for every read and ray, so the window ends only with the stream
+  ** (codes has slack past A; ray_start's R + 1 offsets are R rays and the
+  ** end). */
+  e = fmt_rdec_window(&st, codes, (size_t)A + 1, ray_start, (size_t)R + 1, &v, what);
+  if (e == FMT_E_LIMIT) { *what = "more reads than the chunk holds"; return FMT_E_CORRUPT; }
+  return e;
 }
 
 /* ---------------------------------------------------------------- node set */
@@ -331,7 +408,7 @@ static fmt_status nodeset_add_group(fmt_nodeset *s, uint64_t p, unsigned bits) {
   return FMT_OK;
 }
 
-fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) {
+static inline fmt_status nodeset_add1(fmt_nodeset *s, uint64_t code) {
   assert(fmt_morton_valid(code));
   if (UNLIKELY(code == 1)) {
     if (!s->has_root) {
@@ -342,6 +419,16 @@ fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) {
     return FMT_OK;
   }
   return nodeset_add_group(s, code >> 3, 1u << (code & 7));
+}
+
+fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) { return nodeset_add1(s, code); }
+
+fmt_status fmt_nodeset_add_n(fmt_nodeset *s, const uint64_t *codes, size_t n) {
+  for (size_t i = 0; i < n; i++) {
+    fmt_status st = nodeset_add1(s, codes[i]);
+    if (UNLIKELY(st)) return st;
+  }
+  return FMT_OK;
 }
 
 #ifndef NDEBUG

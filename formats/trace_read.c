@@ -435,11 +435,14 @@ struct fmt_decoder {
   size_t frame_cap;
   uint8_t *sym;            /* the decompressed record stream */
   size_t sym_cap;
-  uint64_t *codes;         /* decoded codes */
+  uint64_t *codes;         /* decoded codes (a whole chunk, or a window) */
   size_t codes_cap;
   uint32_t *ray_start;     /* decoded ray offsets */
   size_t rays_cap;
   ZSTD_DCtx *dctx;
+  fmt_rdec win;            /* windows: the stream being decoded */
+  int64_t win_chunk;       /* its chunk index, -1 when none */
+  size_t win_reads;        /* window size asked for at the last begin */
 };
 
 fmt_decoder *fmt_decoder_create(void) {
@@ -448,6 +451,7 @@ fmt_decoder *fmt_decoder_create(void) {
     free(d);
     return NULL;
   }
+  if (d) d->win_chunk = -1;
   return d;
 }
 
@@ -461,14 +465,13 @@ void fmt_decoder_free(fmt_decoder *d) {
   free(d);
 }
 
-/* Decode chunk i.
+/* Read and unpack chunk i to its record stream.
 **   1. Read the frame; check type, size and checksum before anything else.
 **   2. Check its fields against the index entry, and the reserved fields.
 **   3. Unpack the payload to the record stream (zstd must give exactly
-**      raw_size bytes from exactly one frame).
-**   4. Run the record-layer decoder. */
-fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chunk *out,
-                         fmt_error *err) {
+**      raw_size bytes from exactly one frame). */
+static fmt_status load_chunk(fmt_trace_reader *r, size_t i, fmt_decoder *d, const uint8_t **sym,
+                             uint32_t *raw_out, int *prefix, fmt_error *err) {
   if (i >= r->nchunk) return fmt_seterr(err, FMT_E_ARG, -1, (int64_t)i, "chunk index");
   const fmt_chunk_info *c = &r->chunk[i];
   const int64_t off = (int64_t)c->offset, ci = (int64_t)i;
@@ -500,10 +503,9 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
   size_t pay_len = body - FMT_DATA_FIXED;
 
   /* 3. */
-  const uint8_t *sym;
   if (codec == FMT_CODEC_RAW) {
     if (pay_len != raw) return fmt_seterr(err, FMT_E_CORRUPT, off, ci, "raw payload size");
-    sym = pay;
+    *sym = pay;
   } else if (codec == FMT_CODEC_ZSTD) {
     if (ZSTD_getFrameContentSize(pay, pay_len) != raw ||
         ZSTD_findFrameCompressedSize(pay, pay_len) != pay_len)
@@ -511,17 +513,32 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
     if (fmt_grow((void **)&d->sym, &d->sym_cap, raw ? raw : 1, 1)) return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
     size_t got = ZSTD_decompressDCtx(d->dctx, d->sym, raw, pay, pay_len);
     if (ZSTD_isError(got) || got != raw) return fmt_seterr(err, FMT_E_ZSTD, off, ci, "zstd payload");
-    sym = d->sym;
+    *sym = d->sym;
   } else {
     return fmt_seterr(err, FMT_E_CODEC, off, ci, "chunk codec");
   }
+  *raw_out = raw;
+  *prefix = (flags & FMT_RF_PREFIX) != 0;
+  return FMT_OK;
+}
 
-  /* 4. */
+/* Decode chunk i: load it, then run the record-layer decoder over the
+** whole stream. */
+fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chunk *out,
+                         fmt_error *err) {
+  const uint8_t *sym;
+  uint32_t raw;
+  int prefix;
+  fmt_status st = load_chunk(r, i, d, &sym, &raw, &prefix, err);
+  if (st) return st;
+  d->win_chunk = -1;                 /* the buffers are this chunk's now */
+  const fmt_chunk_info *c = &r->chunk[i];
+  const int64_t off = (int64_t)c->offset, ci = (int64_t)i;
   if (fmt_grow((void **)&d->codes, &d->codes_cap, (size_t)c->access_count + FMT_REC_SLACK, sizeof *d->codes) ||
       fmt_grow((void **)&d->ray_start, &d->rays_cap, (size_t)c->ray_count + 1, sizeof *d->ray_start))
     return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
   const char *what = NULL;
-  st = fmt_rec_decode(sym, raw, r->h.depth, (flags & FMT_RF_PREFIX) != 0, c->ray_count,
+  st = fmt_rec_decode(sym, raw, r->h.depth, prefix, c->ray_count,
                       c->access_count, d->codes, d->ray_start, &what);
   if (st) return fmt_seterr(err, st, off, ci, what);
   out->codes = d->codes;
@@ -532,6 +549,56 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d, fmt_chun
   out->access_count = c->access_count;
   out->hit_count = c->hit_count;
   return FMT_OK;
+}
+
+fmt_status fmt_tr_window_begin(fmt_trace_reader *r, size_t i, fmt_decoder *d, size_t reads,
+                               fmt_error *err) {
+  const uint8_t *sym;
+  uint32_t raw;
+  int prefix;
+  d->win_chunk = -1;
+  fmt_status st = load_chunk(r, i, d, &sym, &raw, &prefix, err);
+  if (st) return st;
+  const fmt_chunk_info *c = &r->chunk[i];
+  const char *what = NULL;
+  if ((st = fmt_rdec_init(&d->win, sym, raw, r->h.depth, prefix, c->ray_count, c->access_count, &what)))
+    return fmt_seterr(err, st, (int64_t)c->offset, (int64_t)i, what);
+  d->win_chunk = (int64_t)i;
+  d->win_reads = reads ? reads : FMT_WINDOW_READS;
+  return FMT_OK;
+}
+
+/* The next window: whole rays into the decoder's window buffers, grown
+** (doubling) only when a single ray does not fit. */
+fmt_status fmt_tr_window_next(fmt_trace_reader *r, fmt_decoder *d, fmt_chunk *out, fmt_error *err) {
+  if (d->win_chunk < 0) return fmt_seterr(err, FMT_E_STATE, -1, -1, "no chunk begun");
+  const fmt_chunk_info *c = &r->chunk[d->win_chunk];
+  const int64_t off = (int64_t)c->offset, ci = d->win_chunk;
+  size_t want = d->win_reads;
+  for (;;) {
+    if (fmt_grow((void **)&d->codes, &d->codes_cap, want, sizeof *d->codes) ||
+        fmt_grow((void **)&d->ray_start, &d->rays_cap, want / 4 + 2, sizeof *d->ray_start))
+      return fmt_seterr(err, FMT_E_NOMEM, off, ci, NULL);
+    fmt_view v;
+    const char *what = NULL;
+    fmt_status st = fmt_rdec_window(&d->win, d->codes, d->codes_cap, d->ray_start, d->rays_cap, &v, &what);
+    if (st == FMT_E_LIMIT) {        /* one ray longer than the window */
+      want = d->codes_cap * 2;
+      continue;
+    }
+    if (st) {
+      d->win_chunk = -1;
+      return fmt_seterr(err, st, off, ci, what);
+    }
+    out->codes = v.codes;
+    out->ray_start = v.ray_start;
+    out->unit = c->unit;
+    out->first_ray = c->first_ray + v.first_ray;
+    out->ray_count = v.rays;
+    out->access_count = (uint32_t)v.reads;
+    out->hit_count = 0;
+    return FMT_OK;
+  }
 }
 
 /* Number of threads to use for `want` (0 = one per online core) over n

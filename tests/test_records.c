@@ -7,6 +7,9 @@
 **      breaks it, and nothing else does: each bad stream is a one-byte
 **      change of a good one.
 **   3. Varint edge cases: 10-byte maximum, overlong and overflowing forms.
+**   4. Windows (fmt_rdec_window): a stream of rays with prefix copies,
+**      empty rays and a ray longer than the buffer, decoded a window at a
+**      time with every small buffer size, gives the whole decode's rays.
 */
 #include <string.h>
 
@@ -112,9 +115,74 @@ static void test_varint(void) {
   T_EQ_U64(fmt_get_varint(overlong, overlong + 2, &v), 0); /* overlong */
 }
 
+/* 4. Rays down a depth-6 octree: each shares a random prefix with the one
+** before (so prefix mode copies), some are empty, one is long. */
+static void test_windows(void) {
+  enum { NR = 120, D = 6 };
+  uint64_t rays[NR][64];
+  size_t len[NR];
+  uint64_t A = 0;
+  for (int r = 0; r < NR; r++) {
+    size_t n = r % 17 == 5 ? 0 : r == 60 ? 40 : 1 + t_randn(D);
+    uint64_t c = 1;
+    for (size_t k = 0; k < n; k++) {
+      if (k && r && k < len[r - 1] && t_randn(3)) c = rays[r - 1][k];
+      else if (k % D == 0) c = 1;
+      else c = c << 3 | t_randn(8);
+      rays[r][k] = c;
+    }
+    len[r] = n;
+    A += n;
+  }
+  for (int P = 0; P < 2; P++) {
+    fmt_renc e;
+    memset(&e, 0, sizeof e);
+    e.prefix = P;
+    for (int r = 0; r < NR; r++) {
+      size_t copy = 0;
+      while (P && r && copy < len[r] && copy < len[r - 1] && rays[r][copy] == rays[r - 1][copy]) copy++;
+      T_EQ_INT(fmt_renc_ray(&e, rays[r], len[r], copy), FMT_OK);
+    }
+    const uint8_t *s;
+    size_t n;
+    T_EQ_INT(fmt_renc_stream(&e, &s, &n), FMT_OK);
+    for (size_t cap = 1; cap <= 48; cap++)
+      for (size_t rcap = 2; rcap <= 5; rcap++) {
+        fmt_rdec st;
+        const char *what = NULL;
+        T_EQ_INT(fmt_rdec_init(&st, s, n, D, P, NR, (uint32_t)A, &what), FMT_OK);
+        size_t c = cap;
+        uint64_t *buf = malloc(c * sizeof *buf);
+        uint32_t rs[5];
+        int r = 0, bad = 0, limits = 0;
+        for (;;) {
+          fmt_view v;
+          fmt_status w = fmt_rdec_window(&st, buf, c, rs, rcap, &v, &what);
+          if (w == FMT_E_LIMIT) {
+            limits++;
+            buf = realloc(buf, (c *= 2) * sizeof *buf);
+            continue;
+          }
+          if (w != FMT_OK) { T_EQ_INT(w, FMT_OK); bad = 1; break; }
+          if (!v.rays) break;
+          bad |= v.first_ray != (uint32_t)r || v.reads != v.ray_start[v.rays];
+          for (uint32_t i = 0; i < v.rays; i++, r++) {
+            bad |= v.ray_start[i + 1] - v.ray_start[i] != len[r];
+            for (size_t k = 0; k < len[r] && !bad; k++) bad |= v.codes[v.ray_start[i] + k] != rays[r][k];
+          }
+        }
+        T_CHECK(!bad && r == NR);
+        T_CHECK(cap >= 40 || limits > 0);   /* the 40-read ray needs a bigger buffer */
+        free(buf);
+      }
+    fmt_renc_free(&e);
+  }
+}
+
 int main(void) {
   test_example();
   test_rules();
   test_varint();
+  test_windows();
   return t_done();
 }
