@@ -80,8 +80,8 @@ static inline void AA_(ring_shift)(AA_KEY *st, unsigned h, unsigned p, unsigned 
 **   1. Find the coarsest simulated set count at which the line is the most
 **      recent of its set (a scan of L from the coarse end, where the
 **      stacks are small and cached; the property holds for a suffix of
-**      L).  Count the access as a position-0 find of all of those at
-**      once, in mru[].
+**      L).  There, and at every finer set count, the access is a hit at
+**      position 0 and changes nothing.
 **   2. For each coarser one, from the finest to the coarsest, the line is
 **      not at position 0: search its set's stack from position `from`
 **      (>= 1; nothing before it can be the line), stopping at an empty
@@ -109,7 +109,6 @@ static inline void AA_(access)(cs_aa *a, uint64_t line, int first) {
     const AA_KEY *st = AA_(set)(&a->L[lo], line, &h);
     if (st[h] == key) break;
   }
-  a->mru[lo]++;
   unsigned from = 1;
   for (unsigned i = lo; i-- > 0;) {
     const aa_level *l = &a->L[i];

@@ -360,12 +360,10 @@ struct cs_aa {
   int narrow;                    /* 32-bit entries (max_line < 2^32 - 1) */
   uint64_t max_line;             /* the largest line the caller promised */
   uint64_t *hist;                /* [nlev * (ways + 1)]: accesses found at
-                                    position p (p = ways: not found), except
-                                    the position-0 finds that mru counts
-                                    and the first accesses that cold does */
-  uint64_t *mru;                 /* [nsim + 1] mru[i]: accesses whose line
-                                    was the most recent of its set at
-                                    L[i..nsim) and not at L[i-1] */
+                                    position p (p = ways: not found) by a
+                                    search; position-0 finds and first
+                                    accesses (cold) are not searched for,
+                                    and neither is counted here */
   uint64_t cold;                 /* first accesses: absent everywhere */
   uint64_t *seen;                /* filter of the lines accessed so far:
                                     bit (l ^ l >> seen_shift) & seen_mask
@@ -412,9 +410,8 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways, uint64_t max_lin
   a->lw = calloc(nlev, sizeof *a->lw);
   a->L = calloc(nlev, sizeof *a->L);
   a->hist = calloc((size_t)nlev * (wmax + 1), sizeof *a->hist);
-  a->mru = calloc((size_t)nlev + 1, sizeof *a->mru);
   a->misses = calloc((size_t)nlev * wmax, sizeof *a->misses);
-  int ok = a->lw && a->L && a->hist && a->mru && a->misses;
+  int ok = a->lw && a->L && a->hist && a->misses;
   for (unsigned s = 0; ok && s < nlev; s++) {
     a->lw[s] = ways[s];
     if (!ways[s]) continue;
@@ -456,7 +453,6 @@ void cs_aa_free(cs_aa *a) {
   free(a->lw);
   free(a->L);
   free(a->hist);
-  free(a->mru);
   cs_big_free(a->seen, aa_seen_bytes(a));
   free(a->misses);
   free(a);
@@ -510,9 +506,8 @@ void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_
   }
 }
 
-/* misses[s][w-1] = accesses found at a position >= w, or absent (first
-** accesses included).  Position-0 finds (hist[s][0], and mru[0..i] for
-** set count L[i].s) never miss. */
+/* misses[s][w-1] = accesses found at a position >= w, or absent, first
+** accesses included. */
 const uint64_t *cs_aa_misses(const cs_aa *a) {
   const unsigned W = a->ways;
   for (unsigned i = 0; i < a->nsim; i++) {
@@ -625,9 +620,7 @@ static int level_flush(level_acc *a, uint64_t *dist) {
     if (dist[i] == CS_SD_COLD) a->cold++;
     else if (!level_count(a, dist[i])) return 0;
   }
-  if (a->aa) {
-    cs_aa_access_n(a->aa, a->buf, dist, a->nbuf);
-  }
+  if (a->aa) cs_aa_access_n(a->aa, a->buf, dist, a->nbuf);
   a->nbuf = 0;
   return 1;
 }
@@ -703,35 +696,37 @@ static void curves_unit(curve_job *j, uint32_t u, fmt_decoder *dec) {
     /* A window of whole rays at a time (memory stays at a window). */
     fmt_status fs = fmt_tr_window_begin(j->r, ci, dec, 0, &err);
     while (fs == FMT_OK && o->st == CS_OK &&
-           (fs = fmt_tr_window_next(j->r, dec, &c, &err)) == FMT_OK && c.ray_count)
-    for (uint32_t i = 0; i < c.access_count; i++) {
-      uint64_t code = c.codes[i];
-      unsigned d = fmt_morton_depth(code);
-      if (d >= j->depth) {
-        o->st = CS_E_TRACE;
-        snprintf(o->msg, sizeof o->msg, "chunk %zu: a read at depth %u in a trace of depth %u",
-                 ci, d, j->depth);
-        break;
-      }
-      level_acc *a = &acc[d];
-      if (!a->sd) {
-        uint64_t hint = us ? us->level_footprint[d] : 0;
-        if (hint > CS_CURVE_MAX_HINT) hint = CS_CURVE_MAX_HINT;
-        a->sd = cs_sd_create(hint);
-        a->buf = malloc(CS_CURVE_BLOCK * sizeof *a->buf);
-        if (a->sd && j->ways) a->aa = cs_aa_create(j->log2_sets, j->ways, cs_max_line(d, j->line_nodes));
-        if (!a->sd || !a->buf || (j->ways && !a->aa)) {
+           (fs = fmt_tr_window_next(j->r, dec, &c, &err)) == FMT_OK && c.ray_count) {
+      for (uint32_t i = 0; i < c.access_count; i++) {
+        uint64_t code = c.codes[i];
+        unsigned d = fmt_morton_depth(code);
+        if (d >= j->depth) {
+          o->st = CS_E_TRACE;
+          snprintf(o->msg, sizeof o->msg, "chunk %zu: a read at depth %u in a trace of depth %u",
+                   ci, d, j->depth);
+          break;
+        }
+        level_acc *a = &acc[d];
+        if (!a->sd) {
+          uint64_t hint = us ? us->level_footprint[d] : 0;
+          if (hint > CS_CURVE_MAX_HINT) hint = CS_CURVE_MAX_HINT;
+          a->sd = cs_sd_create(hint);
+          a->buf = malloc(CS_CURVE_BLOCK * sizeof *a->buf);
+          if (a->sd && j->ways)
+            a->aa = cs_aa_create(j->log2_sets, j->ways, cs_max_line(d, j->line_nodes));
+          if (!a->sd || !a->buf || (j->ways && !a->aa)) {
+            o->st = CS_E_NOMEM;
+            break;
+          }
+        }
+        a->buf[a->nbuf++] = cs_line_of(code, j->line_nodes);
+        a->accesses++;
+
+        /* 2. */
+        if (a->nbuf == CS_CURVE_BLOCK && !level_flush(a, dist)) {
           o->st = CS_E_NOMEM;
           break;
         }
-      }
-      a->buf[a->nbuf++] = cs_line_of(code, j->line_nodes);
-      a->accesses++;
-
-      /* 2. */
-      if (a->nbuf == CS_CURVE_BLOCK && !level_flush(a, dist)) {
-        o->st = CS_E_NOMEM;
-        break;
       }
     }
     if (fs != FMT_OK && o->st == CS_OK) {
