@@ -95,9 +95,11 @@ typedef struct cs_aa cs_aa;
 ** plain array, most recent first, instead of a ring: a move to the front
 ** shifts the entries before it (a miss shifts them all), but no ring head
 ** is read, which at the fine set counts, whose sets are spread over
-** megabytes, saves a cache miss per access.  Default 16 (a shift of at
-** most 120 bytes); above, rings, whose misses cost no shift. */
-#define CS_AA_LINEAR_WAYS 16
+** megabytes, saves a cache miss per access.  Default 8 (a miss shifts at
+** most 7 entries); above, rings, whose misses cost no shift.  On the
+** 64-config benchmark batch 8 was a few percent faster than 16, and 32 or
+** 64 slower still. */
+#define CS_AA_LINEAR_WAYS 8
 /* All-associativity LRU for sets 2^0 .. 2^max_log2_sets (index: low bits of
 ** the line) and ways 1..max_ways, over lines up to max_line (UINT64_MAX if
 ** unknown; below 2^32 - 1 the stacks take 4 bytes an entry instead of 8).
