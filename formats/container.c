@@ -67,9 +67,18 @@ fmt_status fmt_header_check(const fmt_trace_header *h, const char **what) {
 #undef BAD
 }
 
-/* Size from which fmt_grow advises huge pages.  Default 4 MB: below it the
-** page faults are cheap; THP set to "never" makes the advice a no-op. */
-#define FMT_HUGE_BYTES (4u << 20)
+/* Size from which fmt_advise_huge advises huge pages.  Default 1 MB: below
+** it the page faults are cheap.  (Measured: first touching a decoder's 32
+** MB of codes in 4 KB pages cost about as much as decoding them, and
+** zstd's level-9 tables a tenth of a render with -o.) */
+#define FMT_HUGE_BYTES (1u << 20)
+
+void fmt_advise_huge(void *p, size_t bytes) {
+  if (!p || bytes < FMT_HUGE_BYTES) return;
+  uintptr_t a = ((uintptr_t)p + 4095) & ~(uintptr_t)4095;
+  uintptr_t e = ((uintptr_t)p + bytes) & ~(uintptr_t)4095;
+  if (e > a) (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
+}
 
 fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
   if (*cap >= need) return FMT_OK;
@@ -77,14 +86,7 @@ fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
   while (c < need) c *= 2;
   void *q = realloc(*p, c * elem);
   if (!q) return FMT_E_NOMEM;
-  /* Buffers of FMT_HUGE_BYTES or more (a decoder's codes) ask for
-  ** transparent huge pages: first touching 32 MB in 4 KB pages costs
-  ** about as much as decoding it.  Only advice; errors are ignored. */
-  if (c * elem >= FMT_HUGE_BYTES) {
-    uintptr_t a = ((uintptr_t)q + 4095) & ~(uintptr_t)4095;
-    uintptr_t e = ((uintptr_t)q + c * elem) & ~(uintptr_t)4095;
-    if (e > a) (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
-  }
+  fmt_advise_huge(q, c * elem);
   *p = q;
   *cap = c;
   return FMT_OK;

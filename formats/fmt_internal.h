@@ -4,8 +4,9 @@
 ** Nothing here is part of the public interface (that is fmt.h).  The header
 ** is included only by the .c files of formats/ and by white-box tests.  It holds:
 **
-**   1. fmt_seterr(), the one way library code fills an fmt_error, and
-**      fmt_grow(), the one growable-array helper.
+**   1. fmt_seterr(), the one way library code fills an fmt_error,
+**      fmt_grow(), the one growable-array helper, and fmt_advise_huge(),
+**      the one place that asks for transparent huge pages.
 **   2. Test hooks: globals that a test may set to force a rarely taken path.
 */
 #ifndef OCTRACE_FMT_INTERNAL_H
@@ -29,6 +30,13 @@ fmt_status fmt_seterr(fmt_error *err, fmt_status st, int64_t offset,
 ** least need items: doubling, so appends are amortized O(1).  Returns
 ** FMT_E_NOMEM, leaving *p as it was, when realloc fails. */
 fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem);
+
+/* Advise transparent huge pages for the whole 4 KB pages of [p, p + bytes)
+** when bytes is at least FMT_HUGE_BYTES (container.c): buffers that large
+** (a decoder's codes, zstd's tables) are touched soon and all over, and in
+** a VM a 4 KB page fault is dear.  Only advice: errors are ignored, and
+** THP set to "never" makes it a no-op. */
+void fmt_advise_huge(void *p, size_t bytes);
 
 /* 2. Test hooks.  Not thread safe; only tests write them. */
 

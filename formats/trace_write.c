@@ -24,6 +24,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#define ZSTD_STATIC_LINKING_ONLY /* ZSTD_createCCtx_advanced, ZSTD_customMem */
 #include <zstd.h>
 
 #include "fmt_container.h"
@@ -100,6 +101,30 @@ void fmt_trace_header_init(fmt_trace_header *h) {
 
 /* ------------------------------------------------------------- helpers */
 
+/* zstd's own memory (the compressor's tables, several MB at level 9) comes
+** from tw_zalloc, which aligns a large block to TW_HUGE_ALIGN so that it
+** can sit in whole huge pages, and advises them (fmt_advise_huge): touching
+** those tables the first time, in 4 KB pages, was measured at a tenth of a
+** render with -o (each page fault is costly in a virtual machine).  Only
+** advice, so the output bytes never depend on it.  Default alignment 2 MB,
+** the x86-64 huge page. */
+#define TW_HUGE_ALIGN ((size_t)2 << 20)
+
+static void *tw_zalloc(void *opaque, size_t size) {
+  (void)opaque;
+  if (size < TW_HUGE_ALIGN / 2) return malloc(size);   /* small: as is */
+  size_t r = (size + TW_HUGE_ALIGN - 1) & ~(TW_HUGE_ALIGN - 1);
+  void *p = NULL;
+  if (posix_memalign(&p, TW_HUGE_ALIGN, r)) return NULL;
+  fmt_advise_huge(p, r);
+  return p;
+}
+
+static void tw_zfree(void *opaque, void *p) {
+  (void)opaque;
+  free(p);
+}
+
 static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
   if (n && fwrite(buf, 1, n, s->f) != n) return FMT_E_IO;
   s->off += n;
@@ -132,7 +157,8 @@ static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   /* 1. */
   size_t pay;
   if (w->o.codec == FMT_CODEC_ZSTD) {
-    if (!u->cctx && !(u->cctx = ZSTD_createCCtx())) return unit_fail(u, FMT_E_NOMEM);
+    const ZSTD_customMem mem = {tw_zalloc, tw_zfree, NULL};
+    if (!u->cctx && !(u->cctx = ZSTD_createCCtx_advanced(mem))) return unit_fail(u, FMT_E_NOMEM);
     pay = ZSTD_compressCCtx(u->cctx, u->frame + hdr, bound, stream, raw, w->o.zstd_level);
     if (ZSTD_isError(pay)) return unit_fail(u, FMT_E_ZSTD);
   } else {

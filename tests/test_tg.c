@@ -23,6 +23,7 @@
 #include "t.h"
 #include "tg.h"
 #include "tg_check.h"
+#include "tg_internal.h"
 
 static int cmp_u64(const void *a, const void *b) {
   uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
@@ -261,9 +262,11 @@ static void test_tiles(void) {
 }
 
 /* 5. The renderer: for each assignment and unit count, the trace written
-** with 1 and with 2 threads (and small jobs, so they interleave) is the
-** same file, and every ray in it equals tg_trace_ray of the pixel that
-** tg_unit_pixel names (octant: that ray's reads of the unit). */
+** with 1 and with 2 threads (and small jobs, so they interleave; and a
+** tiny tg_direct_room, so that rays overflow the job buffer's free room
+** and are cast again) is the same file, and every ray in it equals
+** tg_trace_ray of the pixel that tg_unit_pixel names (octant: that ray's
+** reads of the unit). */
 static void test_render(void) {
   unsigned D = 6;
   uint64_t v[400];
@@ -304,7 +307,10 @@ static void test_render(void) {
         cfg.threads = 1 + (unsigned)t;
         tg_stats st;
         fmt_status wst;
+        const size_t keep_room = tg_direct_room;
+        if (t == 1) tg_direct_room = 3;
         T_EQ_INT(tg_render(s, &cfg, w, NULL, NULL, NULL, &st, &wst), TG_OK);
+        tg_direct_room = keep_room;
         T_EQ_U64(st.rays, 45 * 31);
         T_EQ_INT(fmt_tw_close(w, &e), FMT_OK);
         fmt_tw_free(w);

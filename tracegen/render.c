@@ -44,6 +44,21 @@
 #define JOBS_AHEAD_PER_THREAD 4
 #define DEFAULT_BATCH 2048
 
+/* Camera rays are made RAY_BATCH at a time, before they are cast: a ray is
+** a chain of dependent divisions and a square root, which overlap when
+** several are made together instead of each waiting at the start of its
+** cast.  Default 16 (a 4x4 tile, or a row of a larger one in pieces);
+** the results do not depend on it. */
+#define RAY_BATCH 16
+
+/* With a trace, rays are cast straight into their job's read buffer, which
+** is kept with tg_direct_room free codes (tg_internal.h), which saves
+** copying every read once.  Default 4096 (32 KB): more than any ray of the
+** ordered traversal reads on the benchmark scenes; a ray that needs more
+** is cast again and copied, with the same result.  Tests set it tiny to
+** take that path. */
+size_t tg_direct_room = 4096;
+
 /* ------------------------------------------------------------- tiles */
 
 typedef struct tiling {
@@ -109,6 +124,41 @@ static void unit_tile(const tiling *t, unsigned u, uint64_t j, unsigned *tx, uns
   }
   *tx = (unsigned)(k % t->ntx);
   *ty = (unsigned)(k / t->ntx);
+}
+
+/* A unit's tiles in order from its j-th on, one step at a time without
+** unit_tile()'s divisions (two per tile, measured at several percent of
+** a render of small tiles). */
+typedef struct tile_walk {
+  const tiling *t;
+  unsigned tx, ty;           /* the current tile */
+  unsigned x0, x1;           /* block: the rectangle's columns */
+  unsigned dx, dy;           /* interleave: K as columns and rows */
+} tile_walk;
+
+static void walk_start(const tiling *t, unsigned u, uint64_t j, tile_walk *w) {
+  w->t = t;
+  unit_tile(t, u, j, &w->tx, &w->ty);
+  w->x0 = w->x1 = w->dx = w->dy = 0;
+  if (t->assign == FMT_ASSIGN_OCTANT || t->K == 1) {
+    w->dx = 1;
+  } else if (t->assign == FMT_ASSIGN_INTERLEAVE) {
+    w->dx = t->K % t->ntx;
+    w->dy = t->K / t->ntx;
+  } else {
+    unsigned y0, y1;
+    block_rect(t, u, &w->x0, &w->x1, &y0, &y1);
+  }
+}
+
+static void walk_next(tile_walk *w) {
+  if (w->x1) { /* block */
+    if (++w->tx == w->x1) { w->tx = w->x0; w->ty++; }
+    return;
+  }
+  w->tx += w->dx;
+  w->ty += w->dy;
+  if (w->tx >= w->t->ntx) { w->tx -= w->t->ntx; w->ty++; }
 }
 
 static unsigned tile_w(const tiling *t, unsigned tx) {
@@ -273,7 +323,10 @@ typedef struct job {
 ** projection is unbounded (a corner at or behind the eye).  Rays outside
 ** are misses with no reads, which is what their traversal would give, at
 ** no cost: with the default framing most of the image does not see the
-** root cube at all. */
+** root cube at all.  The rectangle is tight there, the cube being seen
+** nearly face on: on the bunny benchmark it admits 583696 of the 2073600
+** rays and 574564 of them meet the cube, so a tighter (per-row) cull
+** would save little. */
 typedef struct cull {
   int all;                   /* no culling */
   long x0, x1, y0, y1;       /* inclusive pixel bounds */
@@ -389,7 +442,8 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
 
 /* Render job j into its buffers and the frame.
 **   1. For each tile of the job, each pixel in raster order: make the
-**      ray, cast it, append its reads, fill the frame.
+**      ray (RAY_BATCH pixels' rays at a time), cast it (with a trace,
+**      straight into the job's read buffer), fill the frame.
 **   2. Count rays, hits, reads and steps. */
 static tg_status run_job(render *R, job *jb, tg_reads *rd) {
   const tg_config *cfg = R->cfg;
@@ -406,55 +460,99 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
   b->nreads = 0;
   const int keep = R->w != NULL;
   tg_frame *fr = R->frame;
+  tile_walk tw;
+  if (jb->ntiles) walk_start(&R->t, jb->unit, jb->tile0, &tw);
   for (uint64_t j = 0; j < jb->ntiles; j++) {
-    unsigned tx, ty;
-    unit_tile(&R->t, jb->unit, jb->tile0 + j, &tx, &ty);
+    if (j) walk_next(&tw);
+    const unsigned tx = tw.tx, ty = tw.ty;
     unsigned w = tile_w(&R->t, tx), h = tile_h(&R->t, ty);
-    for (unsigned yy = 0; yy < h; yy++)
-      for (unsigned xx = 0; xx < w; xx++, r++) {
+    /* The tile's pixels in raster order, RAY_BATCH at a time: their rays
+    ** first, then their casts (see RAY_BATCH).  A tile wholly outside the
+    ** cull rectangle is all misses with no reads; without a frame to fill
+    ** that is two stores per pixel. */
+    const unsigned np = w * h;
+    if (!fr && !R->cu.all && ((long)(tx * R->t.T + w - 1) < R->cu.x0 || (long)(tx * R->t.T) > R->cu.x1 ||
+                              (long)(ty * R->t.T + h - 1) < R->cu.y0 || (long)(ty * R->t.T) > R->cu.y1)) {
+      memset(b->len + r, 0, np * sizeof *b->len);
+      memset(b->hit + r, 0, np);
+      r += np;
+      continue;
+    }
+    for (unsigned p0 = 0; p0 < np; p0 += RAY_BATCH) {
+      const unsigned p1 = np - p0 < RAY_BATCH ? np : p0 + RAY_BATCH;
+      tg_ray ray[RAY_BATCH];
+      const unsigned x0 = p0 % w, y0 = p0 / w;
+      for (unsigned q = p0, xx = x0, yy = y0; q < p1; q++) {
         unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
-        tg_ray ray;
+        if (!culled(&R->cu, px, py)) tg_cam_ray(&R->cam, px, py, &ray[q - p0]);
+        if (++xx == w) { xx = 0; yy++; }
+      }
+      for (unsigned q = p0, xx = x0, yy = y0; q < p1; q++, r++) {
+        unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
+        if (++xx == w) { xx = 0; yy++; }
         tg_hit hit;
+        size_t nr = 0; /* the ray's reads */
         if (culled(&R->cu, px, py)) {
-          rd->n = 0;
           hit.hit = 0;
           hit.t = INFINITY;
           hit.x = hit.y = hit.z = 0xFFFFFFFFu;
           hit.face = 0xFF;
           hit.steps = 0;
+        } else if (keep) {
+          /* Cast straight into the job's buffer, through a fixed view of
+          ** its free room; a ray that does not fit is cast again into the
+          ** worker's list and copied. */
+          const size_t room = tg_direct_room ? tg_direct_room : 1;
+          if (b->cap - b->nreads < room) {
+            size_t cap = b->cap ? b->cap : 2 * room;
+            while (cap - b->nreads < room) cap *= 2;
+            uint64_t *p = realloc(b->reads, cap * sizeof *p);
+            if (!p) return TG_E_NOMEM;
+            b->reads = p;
+            b->cap = cap;
+          }
+          tg_reads view = {b->reads + b->nreads, 0, b->cap - b->nreads, 1};
+          tg_status st = trace_one(R->s, &cfg->method, &ray[q - p0], &view, &hit);
+          nr = view.n;
+          if (st == TG_E_LIMIT) {
+            st = trace_one(R->s, &cfg->method, &ray[q - p0], rd, &hit);
+            if (st) return st;
+            nr = rd->n;
+            if (b->nreads + nr > b->cap) {
+              size_t cap = b->cap;
+              while (cap < b->nreads + nr) cap *= 2;
+              uint64_t *p = realloc(b->reads, cap * sizeof *p);
+              if (!p) return TG_E_NOMEM;
+              b->reads = p;
+              b->cap = cap;
+            }
+            memcpy(b->reads + b->nreads, rd->c, nr * sizeof *rd->c);
+          } else if (st) {
+            return st;
+          }
+          b->nreads += nr;
         } else {
-          tg_cam_ray(&R->cam, px, py, &ray);
-          tg_status st = trace_one(R->s, &cfg->method, &ray, rd, &hit);
+          tg_status st = trace_one(R->s, &cfg->method, &ray[q - p0], rd, &hit);
           if (st) return st;
+          nr = rd->n;
         }
-        jb->b->len[r] = (uint32_t)rd->n;
-        jb->b->hit[r] = (uint8_t)hit.hit;
+        b->len[r] = (uint32_t)nr;
+        b->hit[r] = (uint8_t)hit.hit;
         hits += (uint64_t)hit.hit;
         steps += hit.steps;
-        reads += rd->n;
-        if (keep) {
-          if (jb->b->nreads + rd->n > jb->b->cap) {
-            size_t cap = jb->b->cap ? jb->b->cap : 4096;
-            while (cap < jb->b->nreads + rd->n) cap *= 2;
-            uint64_t *p = realloc(jb->b->reads, cap * sizeof *p);
-            if (!p) return TG_E_NOMEM;
-            jb->b->reads = p;
-            jb->b->cap = cap;
-          }
-          if (rd->n) memcpy(jb->b->reads + jb->b->nreads, rd->c, rd->n * sizeof *rd->c);
-          jb->b->nreads += rd->n;
-        }
+        reads += nr;
         if (fr) {
           size_t pix = (size_t)py * cfg->width + px;
           if (fr->z) fr->z[pix] = hit.hit ? (float)hit.t : INFINITY;
           if (fr->hit_x) fr->hit_x[pix] = hit.x;
           if (fr->hit_y) fr->hit_y[pix] = hit.y;
           if (fr->hit_z) fr->hit_z[pix] = hit.z;
-          if (fr->reads) fr->reads[pix] = (uint32_t)rd->n;
+          if (fr->reads) fr->reads[pix] = (uint32_t)nr;
           if (fr->unit) fr->unit[pix] = R->t.assign == FMT_ASSIGN_OCTANT && R->t.K > 1 ? 0xFFFFFFFFu : jb->unit;
           if (fr->face) fr->face[pix] = hit.hit && hit.face == 0xFF ? 0xFE : hit.face;
         }
       }
+    }
   }
   atomic_fetch_add(&R->hits, hits);
   atomic_fetch_add(&R->steps, steps);
@@ -548,17 +646,18 @@ static tg_status plan_jobs(render *R, unsigned batch) {
   for (unsigned u = 0; u < K && !st; u++) {
     uint64_t nt = unit_tiles(t, u), j = 0;
     size_t cap = 0;
+    tile_walk tw;
+    if (nt) walk_start(t, u, 0, &tw);
     while (j < nt) {
       job jb;
       memset(&jb, 0, sizeof jb);
       jb.unit = u;
       jb.tile0 = j;
       while (j < nt && jb.nrays < batch) {
-        unsigned tx, ty;
-        unit_tile(t, u, j, &tx, &ty);
-        jb.nrays += (uint64_t)tile_w(t, tx) * tile_h(t, ty);
+        jb.nrays += (uint64_t)tile_w(t, tw.tx) * tile_h(t, tw.ty);
         jb.ntiles++;
         j++;
+        if (j < nt) walk_next(&tw);
       }
       if (nper[u] == cap) {
         cap = cap ? cap * 2 : 64;

@@ -27,6 +27,15 @@
 
 #include "tg_internal.h"
 
+/* Set bits of every byte value (tg_rank8). */
+#define TG_P2(n) n, n + 1, n + 1, n + 2
+#define TG_P4(n) TG_P2(n), TG_P2(n + 1), TG_P2(n + 1), TG_P2(n + 2)
+#define TG_P6(n) TG_P4(n), TG_P4(n + 1), TG_P4(n + 1), TG_P4(n + 2)
+const uint8_t tg_pop8[256] = {TG_P6(0), TG_P6(1), TG_P6(1), TG_P6(2)};
+#undef TG_P2
+#undef TG_P4
+#undef TG_P6
+
 const char *tg_strerror(tg_status s) {
   switch (s) {
     case TG_OK: return "success";

@@ -20,14 +20,13 @@ int tg_svo_check(const tg_svo *s);
 #endif
 
 /* The index of child oct among the non-empty children of a node with child
-** mask `mask`: the number of set bits of mask below bit oct.  A bit trick
-** rather than __builtin_popcount, which without -mpopcnt is a libgcc call
-** (measured at a few percent of the render). */
+** mask `mask`: the number of set bits of mask below bit oct, from a table
+** (svo.c) rather than __builtin_popcount, which without -mpopcnt is a
+** libgcc call (measured at a few percent of the render), or a bit trick
+** (a dozen instructions per visit). */
+extern const uint8_t tg_pop8[256];
 static inline unsigned tg_rank8(unsigned mask, unsigned oct) {
-  unsigned x = mask & ((1u << oct) - 1);
-  x = x - ((x >> 1) & 0x55u);
-  x = (x & 0x33u) + ((x >> 2) & 0x33u);
-  return (x + (x >> 4)) & 0x0Fu;
+  return tg_pop8[mask & ((1u << oct) - 1)];
 }
 
 /* Growable read list of one ray (render.c keeps one per worker). */
@@ -58,6 +57,12 @@ tg_status tg_trav_restart_double(const tg_svo *s, const tg_ray *r, unsigned stac
 tg_status tg_trav_restart_float(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
 tg_status tg_trav_restart_fixed(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
 tg_status tg_trav_restart_exact(const tg_svo *s, const tg_ray *r, unsigned stack, tg_reads *rd, tg_hit *hit);
+
+/* Free room, in codes, that the render keeps in a job's read buffer to
+** cast a ray straight into it (render.c; default 4096).  A test hook: tests
+** set it small so that rays overflow the room and take the cast-again
+** path.  Not thread safe; only tests write it. */
+extern size_t tg_direct_room;
 
 /* A camera prepared for many rays (camera.c). */
 typedef struct tg_cam {

@@ -18,6 +18,7 @@
 ** exact; the accuracy benchmark and the hard-case suite measure the other
 ** precisions against it.
 */
+#include <assert.h>
 #include <gmp.h>
 #include <math.h>
 #include <stdlib.h>

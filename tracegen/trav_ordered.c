@@ -40,6 +40,7 @@
 **
 ** trav_exact.c instantiates both with exact rational comparisons (GMP).
 */
+#include <assert.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>

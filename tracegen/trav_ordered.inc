@@ -41,6 +41,19 @@
 **     5. In that order: stop at the first child that cannot beat the best
 **        hit; a voxel child becomes the best hit, an internal one is
 **        visited.
+**
+** How the code does it.  The recursion is an explicit stack of frames,
+** one per depth (TN(frame)), and steps 3 and 4 usually take a shortcut
+** that gives the same children in the same order with the same entry and
+** exit bits: the ray passes through the children in sequence, one mid
+** plane crossing at a time, so when no two times tie (the condition is in
+** enter()'s header) the sorted crossings list the children met without
+** testing all eight; with a tie the code does steps 3 and 4 as written.
+** Slab times are kept in ray order (entered, mid plane, left) and a
+** child's are found by indexing with its octant, not by selecting.
+** Together these made the double traversal about 10% faster on the bunny
+** benchmark; the same rays go through every precision unchanged (the
+** shortcut only compares times, as steps 3 and 4 would).
 */
 
 #ifdef TSCALAR
@@ -58,6 +71,8 @@ typedef struct TN(ctx) {
   unsigned D;
   const tg_ray *r;        /* the index-space ray, as given */
   int moving[3];          /* TMOVING per axis */
+  unsigned neg[3];        /* 1 when d[a] < 0: the ray crosses the upper
+                             half of a node first */
   tg_reads *rd;
   int err;                /* TG_E_* once a read could not be stored */
   uint32_t steps;
@@ -67,16 +82,28 @@ typedef struct TN(ctx) {
   TCTX_FIELDS
 } TN(ctx);
 
-/* Plane times of the box being visited: at its lower and its upper plane,
-** per moving axis (values on parallel axes are never read). */
-typedef struct TN(slabs) {
-  T t0[3], t1[3];
-} TN(slabs);
-
-typedef struct TN(cand) {
-  T entry;
-  unsigned oct;
-} TN(cand);
+/* One node on the path from the root to the node being visited: the
+** recursion of visit() kept as an explicit stack, frame k for depth k.
+** Per axis a, lm[a] = {lo, mid} of the node's box, and on a moving axis
+** ts[a] = {tin, tm, tout}: the ray is inside the node's slab over
+** [tin, tout], in the half it crosses first (the lower one when d > 0)
+** over [tin, tm] and in the other over [tm, tout], so a child's slab is
+** ts[a][k], ts[a][k + 1] with k = 0 for the first half, 1 for the other
+** (indexing, not selecting, keeps the choice off the branch predictor).
+** On a parallel axis ts holds zeros, never read. */
+typedef struct TN(frame) {
+  uint64_t code;          /* the node */
+  size_t idx;             /* its index among the nodes of its depth */
+  unsigned mask;          /* its child mask (the descriptor read) */
+  unsigned n, i;          /* candidates, the next one to take */
+  double lm[3][2];        /* per axis: lo, mid */
+  T ts[3][3];             /* per moving axis: tin, tm, tout */
+  struct {
+    T entry, exit;        /* the child's clamped entry and its exit */
+    unsigned oct;
+  } cs[8];                /* steps 3 and 4: the children met, in order of
+                             (entry, octant) */
+} TN(frame);
 
 static int TN(push_read)(TN(ctx) *c, uint64_t code) {
   tg_reads *rd = c->rd;
@@ -92,53 +119,105 @@ static int TN(push_read)(TN(ctx) *c, uint64_t code) {
   return 1;
 }
 
-/* The entered face of a box with slabs sl at time entry: the lowest
-** moving axis whose slab entry equals it (2 * axis, + 1 when entering
-** through the max side), 0xFF when the entry is 0 (the ray starts inside
-** or on the box). */
-static uint8_t TN(entry_face)(TN(ctx) *c, const TN(slabs) *sl, T entry) {
+/* Steps 2 to 4 for the node of frame f, of edge 2h, which the ray meets
+** over [ten, tex] (ten <= tex); its code, index, mask, lo, tin and tout
+** are set.  ten is its clamped entry exactly as the parent computed it for
+** the child (entry = max(0, E of its halves), step 3).
+**
+** The children the ray meets are found in one of two ways.
+**
+** The sequence, when there are no ties.  At ten the ray is in one child,
+** `first`: per moving axis the half it crosses first, unless it crossed
+** the mid plane before ten; per parallel axis the half holding o.  Each
+** mid plane crossed inside (ten, tex) takes it into the child across that
+** plane, so taking those crossings in time order gives the children met in
+** order of entry, child k entered at the k-th crossing (at ten for k = 0)
+** and left at the next one (at tex for the last); no other child is met.
+** No ties means: the crossings differ from each other and from ten and
+** tex, and no parallel axis has o in the mid plane.  Then every child met
+** is met over an interval of positive length and no two share an entry,
+** so the sequence has exactly the children step 3 keeps, in step 4's
+** order.  The entries and exits are also the very values (the same bits)
+** that step 3's max and min give: child k > 0 enters at the k-th crossing
+** and leaves at the next, the only greatest entry and the only least exit
+** of its halves; the first child's entry is ten and the last child's exit
+** tex, because the halves that bound them are the node's own (a half whose
+** mid-plane crossing is before ten, or after tex, is not the one that
+** sets the maximum, or the minimum).  So only comparisons of plane times
+** decide, in every precision, and only where they would have decided
+** anyway; plane times are monotone in the plane.
+**
+** The list, on a tie: every non-empty child is tested as step 3 says and
+** the kept ones are sorted by (entry, octant). */
+static void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex) {
+  unsigned first = 0, tie = 0, nev = 0, ax[3];
+  /* 2.  The mid-plane times; the first child and the crossings inside
+  ** (ten, tex), in time order (ax). */
   for (int a = 0; a < 3; a++) {
-    if (!c->moving[a]) continue;
-    int neg = c->r->d[a] < 0;
-    T lo = neg ? sl->t1[a] : sl->t0[a];
-    if (TEQ(c, lo, entry) && TGT(c, lo, TZERO)) return (uint8_t)(2 * a + neg);
-  }
-  return 0xFF;
-}
-
-static void TN(visit)(TN(ctx) *c, unsigned depth, size_t idx, uint64_t code, const double lo[3],
-                      double size, const TN(slabs) *sl) {
-  const tg_svo *s = c->s;
-  c->steps++;
-  /* 1. */
-  if (!TN(push_read)(c, code)) return;
-  unsigned mask = s->mask[depth][idx];
-
-  /* 2. */
-  double h = size * 0.5, mid[3];
-  T tm[3], E[3][2], X[3][2];
-  for (int a = 0; a < 3; a++) {
-    mid[a] = lo[a] + h;
+    const double mid = f->lm[a][1] = f->lm[a][0] + h;
     if (c->moving[a]) {
-      tm[a] = TPLANE(c, mid[a], a);
-      if (c->r->d[a] > 0) {
-        E[a][0] = sl->t0[a]; X[a][0] = tm[a];
-        E[a][1] = tm[a];     X[a][1] = sl->t1[a];
+      const T tm = f->ts[a][1] = TPLANE(c, mid, a);
+      const unsigned fb = c->neg[a]; /* the half crossed first */
+      if (TLT(c, tm, ten)) {
+        first |= (fb ^ 1u) << a;
       } else {
-        E[a][0] = tm[a];     X[a][0] = sl->t0[a];
-        E[a][1] = sl->t1[a]; X[a][1] = tm[a];
+        first |= fb << a;
+        if (TLT(c, tm, tex)) {
+          tie |= TEQ(c, tm, ten);
+          unsigned j = nev++;
+          for (; j > 0 && !TLT(c, f->ts[ax[j - 1]][1], tm); j--) {
+            tie |= TEQ(c, f->ts[ax[j - 1]][1], tm);
+            ax[j] = ax[j - 1];
+          }
+          ax[j] = (unsigned)a;
+        } else {
+          tie |= TEQ(c, tm, tex);
+        }
       }
     } else {
-      tm[a] = TZERO; /* unused on a parallel axis */
-      int in0 = TINSIDE(c, a, lo[a], mid[a]), in1 = TINSIDE(c, a, mid[a], lo[a] + size);
+      f->ts[a][1] = TZERO; /* unused on a parallel axis */
+      const int in0 = TINSIDE(c, a, f->lm[a][0], mid), in1 = TINSIDE(c, a, mid, f->lm[a][0] + 2 * h);
+      tie |= in0 == in1;
+      first |= (unsigned)in1 << a;
+    }
+  }
+  const unsigned mask = f->mask;
+  unsigned n = 0;
+  f->i = 0;
+  if (!tie) {
+    /* 3, 4: the sequence. */
+    unsigned oct = first;
+    T en = ten;
+    for (unsigned k = 0;; k++) {
+      const T ex = k < nev ? f->ts[ax[k]][1] : tex;
+      assert(!TGT(c, en, ex));
+      f->cs[n].entry = en;
+      f->cs[n].exit = ex;
+      f->cs[n].oct = oct;
+      n += mask >> oct & 1;
+      if (k == nev) break;
+      oct ^= 1u << ax[k];
+      en = ex;
+    }
+    f->n = n;
+    return;
+  }
+
+  /* 3. The list: per axis and half, the interval [E, X] of the ray in it;
+  ** each non-empty child kept if entry <= exit. */
+  T E[3][2], X[3][2];
+  for (int a = 0; a < 3; a++) {
+    if (c->moving[a]) {
+      const unsigned fb = c->neg[a];
+      E[a][fb] = f->ts[a][0];      X[a][fb] = f->ts[a][1];
+      E[a][fb ^ 1] = f->ts[a][1];  X[a][fb ^ 1] = f->ts[a][2];
+    } else {
+      const double lo = f->lm[a][0], mid = f->lm[a][1];
+      int in0 = TINSIDE(c, a, lo, mid), in1 = TINSIDE(c, a, mid, lo + 2 * h);
       E[a][0] = in0 ? TNEGINF : TPOSINF; X[a][0] = in0 ? TPOSINF : TNEGINF;
       E[a][1] = in1 ? TNEGINF : TPOSINF; X[a][1] = in1 ? TPOSINF : TNEGINF;
     }
   }
-
-  /* 3, 4. */
-  TN(cand) cs[8];
-  int n = 0;
   for (unsigned m = mask; m; m &= m - 1) {
     unsigned oct = (unsigned)__builtin_ctz(m);
     unsigned bx = oct & 1, by = oct >> 1 & 1, bz = oct >> 2;
@@ -149,40 +228,89 @@ static void TN(visit)(TN(ctx) *c, unsigned depth, size_t idx, uint64_t code, con
     if (TLT(c, X[2][bz], ex)) ex = X[2][bz];
     if (TLT(c, en, TZERO)) en = TZERO;
     if (TGT(c, en, ex)) continue;
-    int j = n++;
-    while (j > 0 && TGT(c, cs[j - 1].entry, en)) { cs[j] = cs[j - 1]; j--; }
-    cs[j].entry = en;
-    cs[j].oct = oct;
+    /* 4. */
+    unsigned j = n++;
+    while (j > 0 && TGT(c, f->cs[j - 1].entry, en)) { f->cs[j] = f->cs[j - 1]; j--; }
+    f->cs[j].entry = en;
+    f->cs[j].exit = ex;
+    f->cs[j].oct = oct;
   }
+  f->n = n;
+}
 
-  /* 5. */
-  const unsigned cd = depth + 1;
-  for (int i = 0; i < n; i++) {
-    const TN(cand) *k = &cs[i];
-    uint64_t child = code << 3 | k->oct;
-    if (TGT(c, k->entry, c->best_t)) break;
-    int vs = TEQ(c, k->entry, c->best_t) ? 0 : -1;
+/* Visit the root, which the ray meets over [ten, tex], and everything
+** under it.  visit(node) of the header, with the recursion kept in frames
+** (st[0] is the root's, its tin and tout set): each visit reads the node (step 1)
+** and lists its candidates (steps 2 to 4, enter()); the loop takes the
+** deepest frame's next candidate (step 5), pushing a frame for an
+** internal child and popping a frame whose candidates are used up or
+** cannot beat the best hit. */
+static void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex) {
+  const tg_svo *s = c->s;
+  const unsigned D = c->D;
+  TN(frame) *f = st;
+  unsigned depth = 0;                   /* f's */
+  double h = (double)(1ull << D) * 0.5; /* half the edge of f's node */
+  /* 1. */
+  c->steps++;
+  if (!TN(push_read)(c, 1)) return;
+  f->code = 1;
+  f->idx = 0;
+  f->mask = s->mask[0][0];
+  f->lm[0][0] = f->lm[1][0] = f->lm[2][0] = 0;
+  TN(enter)(c, f, h, ten, tex);
+  for (;;) {
+    /* 5. */
+    if (f->i == f->n) {
+    pop:
+      if (!depth) return;
+      f--;
+      depth--;
+      h *= 2;
+      continue;
+    }
+    const unsigned oct = f->cs[f->i].oct;
+    const T en = f->cs[f->i].entry, ex = f->cs[f->i].exit;
+    f->i++;
+    const unsigned cd = depth + 1;
+    const uint64_t child = f->code << 3 | oct;
+    if (TGT(c, en, c->best_t)) goto pop;
     /* Equal entry: the child's voxels have codes child << 3(D-cd) and up;
     ** they can only win if the best lies outside the child's range and
     ** above it. */
-    if (vs == 0 && (c->best >> (3 * (c->D - cd))) <= child) break;
-    TN(slabs) csl;
-    for (int a = 0; a < 3; a++) {
-      unsigned b = k->oct >> a & 1;
-      csl.t0[a] = b ? tm[a] : sl->t0[a];
-      csl.t1[a] = b ? sl->t1[a] : tm[a];
-    }
-    if (cd == c->D) {
-      c->best_t = k->entry;
+    if (TEQ(c, en, c->best_t) && (c->best >> (3 * (D - cd))) <= child) goto pop;
+    if (cd == D) {
+      /* A voxel: the new best.  Its entered face is the lowest moving
+      ** axis whose slab entry is the entry, when that is > 0 (2 * axis,
+      ** + 1 through the max side); 0xFF for an entry of 0 (the ray starts
+      ** inside or on the voxel). */
+      c->best_t = en;
       c->best = child;
-      c->best_face = TN(entry_face)(c, &csl, k->entry);
+      c->best_face = 0xFF;
+      for (int a = 0; a < 3; a++) {
+        if (!c->moving[a]) continue;
+        const T tin = f->ts[a][(oct >> a & 1) ^ c->neg[a]];
+        if (TEQ(c, tin, en) && TGT(c, tin, TZERO)) { c->best_face = (uint8_t)(2 * a + (int)c->neg[a]); break; }
+      }
       continue;
     }
-    size_t cidx = s->first[depth][idx] + tg_rank8(mask, k->oct);
-    double clo[3];
-    for (int a = 0; a < 3; a++) clo[a] = (k->oct >> a & 1) ? mid[a] : lo[a];
-    TN(visit)(c, cd, cidx, child, clo, h, &csl);
-    if (c->err) return;
+    /* 1, for the child. */
+    TN(frame) *g = f + 1;
+    c->steps++;
+    if (!TN(push_read)(c, child)) return;
+    g->code = child;
+    g->idx = s->first[depth][f->idx] + tg_rank8(f->mask, oct);
+    g->mask = s->mask[cd][g->idx];
+    for (int a = 0; a < 3; a++) {
+      const unsigned b = oct >> a & 1, k = b ^ c->neg[a];
+      g->lm[a][0] = f->lm[a][b];
+      g->ts[a][0] = f->ts[a][k];
+      g->ts[a][2] = f->ts[a][k + 1];
+    }
+    h *= 0.5;
+    depth = cd;
+    TN(enter)(c, g, h, en, ex);
+    f = g;
   }
 }
 
@@ -201,24 +329,34 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
   int st = TSETUP(&c, r);
   if (st) return (tg_status)st;
   const double size = (double)(1ull << s->depth);
-  const double lo[3] = {0, 0, 0};
-  TN(slabs) sl;
+  TN(frame) fr[FMT_MORTON_MAX_DEPTH];
   T en = TZERO, ex = TPOSINF;
   int meets = s->count[0] != 0;
   for (int a = 0; a < 3; a++) {
     c.moving[a] = TMOVING(&c, a);
+    c.neg[a] = r->d[a] < 0;
     if (c.moving[a]) {
-      sl.t0[a] = TPLANE(&c, 0.0, a);
-      sl.t1[a] = TPLANE(&c, size, a);
-      T e = r->d[a] < 0 ? sl.t1[a] : sl.t0[a], x = r->d[a] < 0 ? sl.t0[a] : sl.t1[a];
+      T t0 = TPLANE(&c, 0.0, a), t1 = TPLANE(&c, size, a);
+      T e = r->d[a] < 0 ? t1 : t0, x = r->d[a] < 0 ? t0 : t1;
+      fr[0].ts[a][0] = e;
+      fr[0].ts[a][2] = x;
       if (TGT(&c, e, en)) en = e;
       if (TLT(&c, x, ex)) ex = x;
     } else {
-      sl.t0[a] = sl.t1[a] = TZERO; /* unused on a parallel axis */
+      fr[0].ts[a][0] = fr[0].ts[a][2] = TZERO; /* unused on a parallel axis */
       if (!TINSIDE(&c, a, 0.0, size)) meets = 0;
     }
   }
-  if (meets && !TGT(&c, en, ex)) TN(visit)(&c, 0, 0, 1, lo, size, &sl);
+  if (meets && !TGT(&c, en, ex)) {
+    /* The root's entry as step 3 computes a child's, max(0, E) in axis
+    ** order (it differs from en only in the sign of a zero), which the
+    ** sequence gives to the root's first child. */
+    T ren = c.moving[0] ? fr[0].ts[0][0] : TNEGINF;
+    if (c.moving[1] && TGT(&c, fr[0].ts[1][0], ren)) ren = fr[0].ts[1][0];
+    if (c.moving[2] && TGT(&c, fr[0].ts[2][0], ren)) ren = fr[0].ts[2][0];
+    if (TLT(&c, ren, TZERO)) ren = TZERO;
+    TN(visit)(&c, fr, ren, ex);
+  }
   hit->steps = c.steps;
   if (c.err) {
     TTEARDOWN(&c);
