@@ -24,8 +24,8 @@
 **   1. the struct, the hash and the invariant checker
 **   2. create, free, clear, growth
 **   3. upsert, find, erase, iteration
-**   4. big zeroed arrays (cs_big_calloc), which share the tables' huge-page
-**      rule
+**   4. big zeroed arrays (cs_big_calloc), which the tables' slots come
+**      from too
 */
 #include <assert.h>
 #include <stdint.h>
@@ -45,9 +45,10 @@
 /* Smallest table, in slots (a power of two).  Default 16. */
 #define CS_MAP_MIN_SLOTS 16
 
-/* Tables of at least this many bytes are aligned to it and marked for
-** transparent huge pages (madvise MADV_HUGEPAGE, where the system has
-** it).  Default 2 MiB, the x86-64 huge page: a big table's random probes
+/* Arrays of at least this many bytes (tables, and every cs_big_calloc
+** array) are aligned to it and marked for transparent huge pages (madvise
+** MADV_HUGEPAGE, where the system has it).  Default 2 MiB, the x86-64
+** huge page: a big table's random probes
 ** then miss the TLB far less, and filling it takes one page fault per 2 MiB
 ** instead of per 4 KiB (bench_curve: a 32 MiB table fills about twice as
 ** fast in a VM).  0 turns it off. */
@@ -99,20 +100,14 @@ static int map_check(const cs_map *m) {
 
 static cs_map_slot *map_alloc(uint64_t slots) {
   if (slots > SIZE_MAX / sizeof(cs_map_slot)) return NULL;
-  size_t bytes = (size_t)slots * sizeof(cs_map_slot);
-  cs_map_slot *s;
-  if (CS_MAP_HUGE_BYTES != 0 && bytes >= CS_MAP_HUGE_BYTES) {
-    bytes = (bytes + CS_MAP_HUGE_BYTES - 1) / CS_MAP_HUGE_BYTES * CS_MAP_HUGE_BYTES;
-    s = aligned_alloc(CS_MAP_HUGE_BYTES, bytes);
-#ifdef MADV_HUGEPAGE
-    if (s) madvise(s, bytes, MADV_HUGEPAGE); /* a hint: failure is harmless */
-#endif
-  } else {
-    s = malloc(bytes);
-  }
+  cs_map_slot *s = cs_big_calloc((size_t)slots * sizeof(cs_map_slot));
   if (!s) return NULL;
   for (uint64_t i = 0; i < slots; i++) s[i].key = CS_NO_LINE;
   return s;
+}
+
+static void map_release(cs_map_slot *s, uint64_t slots) {
+  cs_big_free(s, (size_t)slots * sizeof(cs_map_slot));
 }
 
 static void map_set_slots(cs_map *m, cs_map_slot *s, uint64_t slots) {
@@ -136,7 +131,7 @@ cs_map *cs_map_create(uint64_t expect) {
 
 void cs_map_free(cs_map *m) {
   if (!m) return;
-  free(m->slot);
+  map_release(m->slot, m->mask + 1);
   free(m);
 }
 
@@ -162,7 +157,7 @@ static int map_grow(cs_map *m) {
     while (s[h].key != CS_NO_LINE) h = (h + 1) & m->mask;
     s[h] = old[i];
   }
-  free(old);
+  map_release(old, old_slots);
   assert(map_check(m));
   return 1;
 }

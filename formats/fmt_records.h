@@ -120,9 +120,6 @@ void fmt_nodeset_init(fmt_nodeset *s);
 void fmt_nodeset_free(fmt_nodeset *s);
 /* Insert; returns FMT_E_NOMEM when it cannot grow. */
 fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code);
-/* Insert codes[0 .. n), in order (one call per ray in the writer, so the
-** per-code work inlines); stops at the first failure. */
-fmt_status fmt_nodeset_add_n(fmt_nodeset *s, const uint64_t *codes, size_t n);
 /* Insert every code of another set. */
 fmt_status fmt_nodeset_merge(fmt_nodeset *dst, const fmt_nodeset *src);
 #endif

@@ -408,7 +408,7 @@ static fmt_status nodeset_add_group(fmt_nodeset *s, uint64_t p, unsigned bits) {
   return FMT_OK;
 }
 
-static inline fmt_status nodeset_add1(fmt_nodeset *s, uint64_t code) {
+fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) {
   assert(fmt_morton_valid(code));
   if (UNLIKELY(code == 1)) {
     if (!s->has_root) {
@@ -419,16 +419,6 @@ static inline fmt_status nodeset_add1(fmt_nodeset *s, uint64_t code) {
     return FMT_OK;
   }
   return nodeset_add_group(s, code >> 3, 1u << (code & 7));
-}
-
-fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code) { return nodeset_add1(s, code); }
-
-fmt_status fmt_nodeset_add_n(fmt_nodeset *s, const uint64_t *codes, size_t n) {
-  for (size_t i = 0; i < n; i++) {
-    fmt_status st = nodeset_add1(s, codes[i]);
-    if (UNLIKELY(st)) return st;
-  }
-  return FMT_OK;
 }
 
 #ifndef NDEBUG
