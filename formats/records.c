@@ -175,10 +175,13 @@ fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *r
   uint64_t *cur = codes;            /* start of the open ray */
   size_t last_len = 0;              /* length of the ray before it */
   const uint64_t *last = codes;
-  /* The state at this window's last RAY, where it may end. */
+  /* Where this window's last RAY was, in the symbols and the counts: the
+  ** window may end there.  (Its ray's index is nr - 1 and its start
+  ** ray_start[nr - 1], so nothing else need be kept.) */
   const uint8_t *mp = p, *mq = q;
-  uint64_t mprev = prev, *mout = base;
-  uint32_t mnr = 0;
+  uint64_t mprev;
+  uint64_t *mout;
+  uint32_t mnr;
 
   while (p < end) {
     /* 1. A run of STEPs.  Each takes one byte and gives one code, so the
@@ -224,12 +227,15 @@ fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *r
       }
       case FMT_SYM_RAY: /* 3. */
         if (UNLIKELY(rays == s->R)) { *what = "more rays than the chunk holds"; return FMT_E_CORRUPT; }
+        if (UNLIKELY(nr + 1 >= rcap)) {   /* end before this RAY */
+          mp = p - 1;
+          mq = q;
+          mnr = nr;
+          mout = out;
+          goto window_end;
+        }
         mp = p - 1;
         mq = q;
-        mprev = prev;
-        mout = out;
-        mnr = nr;
-        if (UNLIKELY(nr + 1 >= rcap)) goto window_end;
         last = cur;
         last_len = rays ? (size_t)(out - cur) : 0;
         cur = out;
@@ -267,8 +273,11 @@ fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *r
 
 no_room: /* 4. */
   if (all_fit) { *what = "more reads than the chunk holds"; return FMT_E_CORRUPT; }
+  mnr = nr ? nr - 1 : 0;                     /* end before the open ray */
+  mout = base + (nr ? ray_start[nr - 1] : 0);
 window_end:
   if (mnr == 0) return FMT_E_LIMIT;          /* not one whole ray fits */
+  mprev = mout > base ? mout[-1] : s->prev;
 finish:
   ray_start[mnr] = (uint32_t)(mout - base);
   v->codes = base;
