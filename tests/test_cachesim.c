@@ -33,6 +33,9 @@
 **   6. Bad traces: a truncated file, and a corrupt payload byte in the
 **      middle of a later unit; the run fails with CS_E_TRACE and returns
 **      no run.  Impossible geometries fail before any pass.
+**   7. Windows: one chunk of over 2 x 64 Ki reads, decoded in several
+**      windows of whole rays with a ray longer than a window, under LRU,
+**      SRRIP and OPT on the geometries of case 1.
 **
 ** Random traces come from t_rand64() (T_SEED changes them); the golden
 ** trace has its own fixed generator.
@@ -524,6 +527,46 @@ static void test_policies(void) {
   T_CHECK(how_seen[CS_HOW_CURVE] > 0);
 }
 
+/* Windows: one big chunk (the writer's largest) whose reads are decoded
+** in several windows of whole rays, one ray longer than a window, under
+** policies that take the all-associativity pass (LRU), a replay (SRRIP)
+** and the whole-chunk backward pass (OPT), against the reference. */
+static void test_windows(void) {
+  mtrace *m = gen_octree_g(7, 1, 9000, t_rand64);
+  for (size_t i = 0; i < 70000; i++) mt_read(m, 0, code_at((unsigned)t_randn(7), t_rand64));
+  mt_end_ray(m, 0);
+  for (size_t r = 0; r < 2000; r++) {             /* and short rays after it */
+    mt_read(m, 0, 1);
+    mt_read(m, 0, code_at(1 + (unsigned)t_randn(6), t_rand64));
+    mt_end_ray(m, 0);
+  }
+  T_CHECK(m->n[0] > 2 * 65536);                  /* several windows */
+  char path[300];
+  if (mt_write(m, "windows", "test_cachesim", FMT_CHUNK_MAX_ACCESSES, path, sizeof path) == 0) {
+    fmt_trace_reader *r;
+    fmt_error e;
+    if (T_EQ_INT(fmt_tr_open(path, &r, &e), FMT_OK)) {
+      T_EQ_U64(fmt_tr_chunk_count(r), 1);
+      fmt_tr_free(r);
+    }
+    static const char *const pols[] = {"lru", "srrip", "opt"};
+    cs_config *cf = calloc(MAX_CONFIGS, sizeof *cf);
+    int geo_of[MAX_CONFIGS];
+    for (size_t k = 0; k < sizeof pols / sizeof *pols; k++) {
+      size_t n = policy_configs(cs_policy_find(pols[k]), m->depth, cf, geo_of);
+      if (!strcmp(pols[k], "opt") && n > 3) n = 3;  /* the reference's OPT is slow */
+      ref_counts **ref = ref_all(m, cf, n);
+      char what[96];
+      snprintf(what, sizeof what, "windows trace, policy %s", pols[k]);
+      cs_run_free(run_all_modes(what, path, cf, n, m, ref));
+      ref_free(ref, n);
+    }
+    free(cf);
+    unlink(path);
+  }
+  mt_free(m);
+}
+
 /* ------------------------------------------------------------------------ */
 /* 3. Hand-computed cases                                                   */
 /* ------------------------------------------------------------------------ */
@@ -904,6 +947,7 @@ int main(void) {
   test_kinds_presets();
   test_bad();
   test_policies();
+  test_windows();
   rmdir(mt_tmpdir);
   return t_done();
 }
