@@ -327,7 +327,10 @@ fmt_status fmt_tr_decode(fmt_trace_reader *r, size_t i, fmt_decoder *d,
 ** with ray_count 0 says the chunk is done.  Every check of fmt_tr_decode
 ** is made, the count checks at the chunk's end.  A window's hit_count is
 ** 0 (hits are counted per chunk); its first_ray is its first ray's.
-** The window stays valid until the decoder's next call. */
+** The window stays valid until the decoder's next call.
+** FMT_WINDOW_READS, the default window, is 65536 reads (512 KB of codes:
+** it stays in a core's L2 cache while its consumer reads it; smaller
+** windows cost more calls, larger ones more cache misses). */
 #define FMT_WINDOW_READS 65536u
 fmt_status fmt_tr_window_begin(fmt_trace_reader *r, size_t i, fmt_decoder *d, size_t reads,
                                fmt_error *err);
