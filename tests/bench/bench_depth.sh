@@ -70,38 +70,20 @@ read -r -a depth_list <<<"$depths"
 for d in "${depth_list[@]}"; do
   [[ $d =~ ^[1-9][0-9]*$ ]] && [ "$d" -le 21 ] || usage_err "DEPTHS: '$d' is not a depth in 1..21"
 done
-for t in voxelize tracegen traceinfo cachesim; do
-  [ -x "$build/bin/$t" ] || die "$build/bin/$t: not found or not executable"
-done
+need_bins "$build" voxelize tracegen traceinfo cachesim
 [ -x "$py" ] || die "$py: not found"
 "$py" -c 'import pandas' 2>/dev/null || die "$py: no pandas (Debian package python3-pandas)"
 [ -x "$timebin" ] || die "$timebin: not found (Debian package time)"
 outdir=$(dirname -- "$out")
 [ -d "$outdir" ] || die "$out: directory $outdir does not exist"
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_depth_XXXXXX") || die "cannot create a temp dir"
-trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
-trap 'exit 1' INT TERM HUP
+bench_tmp
 
 
 # run LABEL OUTFILE CMD...: CMD's stdout to OUTFILE, stderr to $tmp/err, its
 # wall time in microseconds to $wall_us, its peak RSS in KiB to $rss_kb
 # (from /usr/bin/time); dies with stderr's first line if CMD fails.
-run() {
-  local label=$1 o=$2; shift 2
-  local t0 t1 rc=0
-  t0=$(now_us)
-  "$timebin" -f '%M' -o "$tmp/rss" "$@" >"$o" 2>"$tmp/err" || rc=$?
-  t1=$(now_us)
-  wall_us=$((t1 - t0))
-  if [ $rc -ne 0 ]; then
-    local why
-    why=$(grep -m1 . "$tmp/err" 2>/dev/null || true)
-    die "$label failed (exit $rc)${why:+: $why}"
-  fi
-  rss_kb=$(tail -n 1 "$tmp/rss")
-  [[ $rss_kb =~ ^[0-9]+$ ]] || die "$label: $timebin gave no peak memory"
-}
+run() { local label=$1 o=$2; shift 2; BENCH_RSS=$timebin bench_run "$label" "$o" "$tmp/err" "$@"; }
 
 # field FILE KEY LABEL: the value after "KEY: " on the first such line.
 field() {

@@ -11,6 +11,14 @@
 #                  mem_gib, rev (the checkout's revision, or empty) and
 #                  cmdline (how the script was run, ARGS being its "$@"),
 #                  for the report's provenance lines
+#   need_bins BUILD TOOL...   dies unless each BUILD/bin/TOOL is executable
+#   bench_tmp      makes the temp dir $tmp (named after $prog) and the traps
+#                  that remove it and $out.tmp on exit
+#   bench_run LABEL OUT ERR CMD...   runs CMD, stdout to OUT and stderr to
+#                  ERR, its wall time in microseconds to $wall_us; dies with
+#                  ERR's first line if CMD fails.  With BENCH_RSS set (to
+#                  /usr/bin/time), CMD runs under it and its peak resident
+#                  memory in KiB goes to $rss_kb.
 
 die() {
   printf '%s: %s\n' "$prog" "$*" >&2
@@ -34,4 +42,36 @@ bench_facts() {
     git -C "$src" diff-index --quiet HEAD -- 2>/dev/null || rev+=" plus uncommitted changes"
   fi
   cmdline=$(printf '%q ' bash "$0" "$@"); cmdline=${cmdline% }
+}
+
+need_bins() {
+  local build=$1 t; shift
+  for t in "$@"; do
+    [ -x "$build/bin/$t" ] || die "$build/bin/$t: not found or not executable"
+  done
+}
+
+bench_tmp() {
+  tmp=$(mktemp -d "${TMPDIR:-/tmp}/${prog}_XXXXXX") || die "cannot create a temp dir"
+  trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
+  trap 'exit 1' INT TERM HUP
+}
+
+bench_run() {
+  local label=$1 o=$2 e=$3; shift 3
+  local t0 t1 rc=0
+  [ -n "${BENCH_RSS:-}" ] && set -- "$BENCH_RSS" -f '%M' -o "$tmp/rss" "$@"
+  t0=$(now_us)
+  "$@" >"$o" 2>"$e" || rc=$?
+  t1=$(now_us)
+  wall_us=$((t1 - t0))
+  if [ $rc -ne 0 ]; then
+    local why
+    why=$(grep -m1 . "$e" 2>/dev/null || true)
+    die "$label failed (exit $rc)${why:+: $why}"
+  fi
+  if [ -n "${BENCH_RSS:-}" ]; then
+    rss_kb=$(tail -n 1 "$tmp/rss")
+    [[ $rss_kb =~ ^[0-9]+$ ]] || die "$label: $BENCH_RSS gave no peak memory"
+  fi
 }

@@ -89,34 +89,18 @@ build=$1 out=$2
 [[ $runs =~ ^[1-9][0-9]*$ ]] || { printf '%s: RUNS=%s: not a positive integer\n' "$prog" "$runs" >&2; exit 2; }
 [[ $seeds =~ ^[1-9][0-9]*$ ]] && [ "$seeds" -ge 2 ] \
   || { printf '%s: SEEDS=%s: not an integer >= 2\n' "$prog" "$seeds" >&2; exit 2; }
-for t in voxelize tracegen traceinfo cachesim; do
-  [ -x "$build/bin/$t" ] || die "$build/bin/$t: not found or not executable"
-done
+need_bins "$build" voxelize tracegen traceinfo cachesim
 [ -x "$py" ] || die "$py: not found"
 "$py" -c 'import pandas' 2>/dev/null || die "$py: no pandas (Debian package python3-pandas)"
 outdir=$(dirname -- "$out")
 [ -d "$outdir" ] || die "$out: directory $outdir does not exist"
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_sampling_XXXXXX") || die "cannot create a temp dir"
-trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
-trap 'exit 1' INT TERM HUP
+bench_tmp
 
 
 # run LABEL OUTFILE CMD...: CMD's stdout to OUTFILE, stderr to $tmp/err, its
 # wall time in microseconds to $wall_us; dies with stderr's first line.
-run() {
-  local label=$1 o=$2; shift 2
-  local t0 t1 rc=0
-  t0=$(now_us)
-  "$@" >"$o" 2>"$tmp/err" || rc=$?
-  t1=$(now_us)
-  wall_us=$((t1 - t0))
-  if [ $rc -ne 0 ]; then
-    local why
-    why=$(grep -m1 . "$tmp/err" 2>/dev/null || true)
-    die "$label failed (exit $rc)${why:+: $why}"
-  fi
-}
+run() { local label=$1 o=$2; shift 2; bench_run "$label" "$o" "$tmp/err" "$@"; }
 
 # timed LABEL KEY CMD...: RUNS runs; the output of the first goes to
 # $tmp/KEY.csv and every later one must equal it; appends "KEY best_us

@@ -53,9 +53,7 @@ res_w=1920 res_h=1080
 build=$1 out=$2
 [[ $runs =~ ^[1-9][0-9]*$ ]] || { printf '%s: RUNS=%s: not a positive integer\n' "$prog" "$runs" >&2; exit 2; }
 [[ $check_rel =~ ^[0-9]+(\.[0-9]+)?$ ]] || { printf '%s: CHECK_HITS_REL=%s: not a number\n' "$prog" "$check_rel" >&2; exit 2; }
-for t in voxelize tracegen traceinfo; do
-  [ -x "$build/bin/$t" ] || die "$build/bin/$t: not found or not executable"
-done
+need_bins "$build" voxelize tracegen traceinfo
 [ -x "$py" ] || die "$py: not found"
 vdb_tool=$(command -v vdb_tool) || die "vdb_tool: not on PATH (Debian package openvdb-tools)"
 vdb_render=$(command -v vdb_render) || die "vdb_render: not on PATH (Debian package openvdb-tools)"
@@ -64,9 +62,7 @@ cgal_data=/usr/share/doc/libcgal-dev/data.tar.gz
 outdir=$(dirname -- "$out")
 [ -d "$outdir" ] || die "$out: directory $outdir does not exist"
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_tracegen_XXXXXX") || die "cannot create a temp dir"
-trap 'rm -rf -- "$tmp"; rm -f -- "$out.tmp"' EXIT
-trap 'exit 1' INT TERM HUP
+bench_tmp
 
 # Arithmetic on numbers this script has validated: calc EXPR FORMAT.
 calc() { "$py" -c 'import math, sys; print(format(eval(sys.argv[1], {"math": math}), sys.argv[2]))' "$1" "$2" \
@@ -75,19 +71,7 @@ calc() { "$py" -c 'import math, sys; print(format(eval(sys.argv[1], {"math": mat
 # run LABEL NAME CMD...: CMD's stdout to $tmp/NAME.out, stderr to
 # $tmp/NAME.err, its wall time in microseconds to $wall_us; dies with the
 # first line of stderr if it fails.
-run() {
-  local label=$1 name=$2; shift 2
-  local t0 t1 rc
-  t0=$(now_us)
-  "$@" >"$tmp/$name.out" 2>"$tmp/$name.err"; rc=$?
-  t1=$(now_us)
-  wall_us=$((t1 - t0))
-  if [ $rc -ne 0 ]; then
-    local why
-    why=$(grep -m1 . "$tmp/$name.err" 2>/dev/null || true)
-    die "$label failed (exit $rc)${why:+: $why}"
-  fi
-}
+run() { local label=$1 name=$2; shift 2; bench_run "$label" "$tmp/$name.out" "$tmp/$name.err" "$@"; }
 
 # field FILE KEY LABEL: the number after "KEY: " on a line of FILE.
 field() {
