@@ -66,6 +66,31 @@ static inline char *t_slurp(const char *path, size_t *n) {
   if (n) *n = len;
   return buf;
 }
+
+/* A golden bad file's expectation, from the .err file beside it (DIR/NAME
+** with its 5-character extension, .yaml or .json, replaced by .err): the
+** status name that starts it into stname, and into head "PATH:" followed
+** by the rest of its first line, the start of the one-line message that
+** reading DIR/NAME (whose path goes into path) must give.  0, reported,
+** when the .err file is missing or malformed. */
+static inline int t_bad_expect(const char *dir, const char *name, char *path, size_t pn,
+                               char stname[32], char *head, size_t hn) {
+  char err[4096];
+  int off = 0;
+  snprintf(path, pn, "%s/%s", dir, name);
+  snprintf(err, sizeof err, "%s/%.*s.err", dir, (int)(strlen(name) - 5), name);
+  char *want = t_slurp(err, NULL);
+  if (!T_CHECK(want != NULL && sscanf(want, "%31s %n", stname, &off) == 1 && off > 0)) {
+    fprintf(stderr, "  missing or malformed %s\n", err);
+    free(want);
+    return 0;
+  }
+  char *phrase = want + off;
+  phrase[strcspn(phrase, "\n")] = 0;
+  snprintf(head, hn, "%s:%s", path, phrase);
+  free(want);
+  return 1;
+}
 #endif
 
 /* Whether s ends with t. */

@@ -994,25 +994,15 @@ static void test_golden(void) {
       cs_config *c;
       size_t n;
       cs_diag d;
-      char stname[32];
-      int off = 0;
-      snprintf(path, sizeof path, "%s/bad/%s", GOLDEN, nm);
-      snprintf(other, sizeof other, "%s/bad/%.*s.err", GOLDEN, (int)(strlen(nm) - 5), nm);
-      char *want = t_slurp(other, NULL);
-      if (!T_CHECK(want != NULL && sscanf(want, "%31s %n", stname, &off) == 1 && off > 0)) {
-        fprintf(stderr, "  missing or malformed %s\n", other);
-        free(want);
+      char stname[32], head[4200];
+      if (!t_bad_expect(GOLDEN "/bad", nm, path, sizeof path, stname, head, sizeof head)) {
         free(ents[i]);
         continue;
       }
-      char *phrase = want + off;
-      phrase[strcspn(phrase, "\n")] = 0;
       int st_want = status_of(stname);
       T_CHECK(st_want > 0);
       memset(&d, 0, sizeof d);
       cs_status st = cs_config_load(path, &c, &n, &d);
-      char head[4200];
-      snprintf(head, sizeof head, "%s:%s", path, phrase);
       /* The phrase may stop short of the message's end. */
       int ok = (int)st == st_want && (int)d.status == st_want && one_line(&d) &&
                !strncmp(d.msg, head, strlen(head));
@@ -1020,7 +1010,6 @@ static void test_golden(void) {
         fprintf(stderr, "  %s: want %s '%s', got %s '%s'\n", nm, stname, head,
                 st < 12 ? status_names[st] : "?", d.msg);
       if (st == CS_OK) free(c);
-      free(want);
       bad++;
     }
     free(ents[i]);
