@@ -23,11 +23,7 @@ set -u
 src=$1
 py=/usr/bin/python3
 an=$src/sweeps/analyze.py
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
-check() { if eval "$2"; then ok; else ko "$1"; fi; }
+. "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 
 # 1. The synthetic results file.
 $py - "$tmp/r.csv" <<'EOF'
@@ -251,5 +247,4 @@ check "gzip: same summary but for its title" \
 printf 'not gzip' > "$tmp/bad.csv.gz"
 bad_run "bad gzip" 1 "bad.csv.gz: not a valid gzip file" "$tmp/bad.csv.gz" -o "$tmp/bad"
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+check_done

@@ -18,11 +18,7 @@
 #     line on stderr, and none leaves an output file.
 set -u
 bin=$1
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
-check() { if eval "$2"; then ok; else ko "$1"; fi; }
+. "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 py=/usr/bin/python3
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
@@ -140,5 +136,4 @@ check "a payload byte flipped, footer intact" '[ $flipped -eq 1 ]'
 bad 1 "$tmp/flip.trace" --preset thesis:64
 bad 1 "$tmp/flip.trace" --level default:lines=8,policy=opt
 check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e l2.csv -e nol2.csv -e cut.trace -e flip.trace -e badkey.yaml)" ]'
-echo "$pass passed, $fail failed"
-[ $fail -eq 0 ]
+check_done

@@ -10,11 +10,7 @@
 #     line on stderr naming the problem, and none leaves an output file.
 set -u
 bin=$1
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
-check() { if eval "$2"; then ok; else ko "$1"; fi; }
+. "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
 "$bin/tracegen" "$tmp/b.vdb" --res 96x64 --tile 4 --units 3 --assign interleave --threads 1 --quiet \
@@ -81,5 +77,4 @@ rm -f "$tmp/o.trace"
 check "bad image dir exits 1" '[ $? -eq 1 ]'
 check "bad image dir leaves no trace" '[ ! -e "$tmp/o.trace" ]'
 check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -e "^b.vdb$" -e "^t[12].trace$" -e "^i.exr$" -e "^p.png$" -e "^out$" -e "^err$" -e "^info$" -e "^junk.vdb$" -e "^cut.vdb$")" ]'
-echo "$pass passed, $fail failed"
-[ $fail -eq 0 ]
+check_done

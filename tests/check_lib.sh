@@ -1,0 +1,15 @@
+# check_lib.sh: the harness the shell tests share (sourced by
+# test_cachesim_cli.sh, test_tracegen_cli.sh and test_analyze.sh).
+#
+#   $tmp             a temp dir, removed when the script exits
+#   check NAME EXPR  a pass when EXPR (eval'd) holds, else "FAIL: NAME"
+#   ok, ko NAME      count a pass, or a failure, by hand
+#   check_done       prints the counts; the script ends with it, so its
+#                    exit status says whether nothing failed
+
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+pass=0 fail=0
+ok() { pass=$((pass + 1)); }
+ko() { fail=$((fail + 1)); echo "FAIL: $*"; }
+check() { if eval "$2"; then ok; else ko "$1"; fi; }
+check_done() { echo "$pass passed, $fail failed"; [ "$fail" -eq 0 ]; }
