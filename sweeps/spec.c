@@ -222,14 +222,20 @@ static sw_status rd_scene(rd *r, size_t line, const char *s, char *out) {
   return SW_OK;
 }
 
-static sw_status rd_depth(rd *r, size_t line, const char *s, char *out) {
+/* An integer factor level in 1..hi, canonical decimal. */
+static sw_status rd_count(rd *r, size_t line, const char *s, char *out, const char *what,
+                          uint64_t hi) {
   txt_qbuf q;
   uint64_t v;
-  if (!uint_in(s, 0, 1, FMT_MORTON_MAX_DEPTH, &v))
-    return perr(r, line, SW_E_VALUE, "depth '%s' is not an integer in 1..%d", TXT_Q(q, s),
-                FMT_MORTON_MAX_DEPTH);
+  if (!uint_in(s, 0, 1, hi, &v))
+    return perr(r, line, SW_E_VALUE, "%s '%s' is not an integer in 1..%llu", what, TXT_Q(q, s),
+                (unsigned long long)hi);
   snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
   return SW_OK;
+}
+
+static sw_status rd_depth(rd *r, size_t line, const char *s, char *out) {
+  return rd_count(r, line, s, out, "depth", FMT_MORTON_MAX_DEPTH);
 }
 
 /* WxH, both sides 1..65535, lower-case x. */
@@ -246,22 +252,11 @@ static sw_status rd_res(rd *r, size_t line, const char *s, char *out) {
 
 /* Tile side: tracegen's --tile bound. */
 static sw_status rd_tile(rd *r, size_t line, const char *s, char *out) {
-  txt_qbuf q;
-  uint64_t v;
-  if (!uint_in(s, 0, 1, 65536, &v))
-    return perr(r, line, SW_E_VALUE, "tile '%s' is not an integer in 1..65536", TXT_Q(q, s));
-  snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
-  return SW_OK;
+  return rd_count(r, line, s, out, "tile", 65536);
 }
 
 static sw_status rd_units(rd *r, size_t line, const char *s, char *out) {
-  txt_qbuf q;
-  uint64_t v;
-  if (!uint_in(s, 0, 1, FMT_MAX_UNITS, &v))
-    return perr(r, line, SW_E_VALUE, "units '%s' is not an integer in 1..%u", TXT_Q(q, s),
-                FMT_MAX_UNITS);
-  snprintf(out, LEVEL_CAP, "%llu", (unsigned long long)v);
-  return SW_OK;
+  return rd_count(r, line, s, out, "units", FMT_MAX_UNITS);
 }
 
 /* A word of `words`, copied. */
