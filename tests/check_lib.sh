@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # check_lib.sh: the harness the shell tests share (sourced by
 # test_cachesim_cli.sh, test_tracegen_cli.sh and test_analyze.sh).
 #

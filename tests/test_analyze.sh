@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2034  # variables that check's eval'd expressions read
 # test_analyze.sh SRCDIR: sweeps/analyze.py on a small synthetic results file,
 # and its handling of bad input.
 #   - a generator (below) writes a results CSV in the sweep's long form: a
@@ -23,6 +24,7 @@ set -u
 src=$1
 py=/usr/bin/python3
 an=$src/sweeps/analyze.py
+# shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 
 # 1. The synthetic results file.

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2034  # variables that check's eval'd expressions read
 # test_cachesim_cli.sh BINDIR: cachesim end to end on a real scene's trace,
 # and its handling of bad input.
 #   - the bunny voxelized at depth 6, traced at 160x120 on 2 units;
@@ -18,6 +19,7 @@
 #     line on stderr, and none leaves an output file.
 set -u
 bin=$1
+# shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 py=/usr/bin/python3
 

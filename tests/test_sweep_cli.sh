@@ -61,7 +61,7 @@ grep -q "0 points written" "$t/again.err" || fail "rerun: $(cat "$t/again.err")"
 # cache each time would only test the tools; the cache is kept (traces are
 # reused) but the results file starts empty.
 rm -f "$t/k.csv"
-for i in $(seq 1 30); do
+for _ in $(seq 1 30); do
   "$sweep" run "$t/s.yaml" -j 2 -o "$t/k.csv" --quiet 2>/dev/null &
   pid=$!
   sleep "0.0$((RANDOM % 10))"

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# shellcheck disable=SC2034  # variables that check's eval'd expressions read
 # test_tracegen_cli.sh BINDIR: tracegen end to end on a real scene, and its
 # handling of bad input.
 #   - the bunny at depth 6: trace, EXR and PNG are written; traceinfo
@@ -10,6 +11,7 @@
 #     line on stderr naming the problem, and none leaves an output file.
 set -u
 bin=$1
+# shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }

@@ -59,6 +59,7 @@ depths=${DEPTHS:-5 6 7 8 9 10 11 12}
 stop_s=${STOP_S:-60}
 res=1920x1080
 
+# shellcheck source-path=SCRIPTDIR source=bench_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 usage_err() { printf '%s: %s\n' "$prog" "$*" >&2; exit 2; }
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }

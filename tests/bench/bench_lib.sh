@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034,SC2154  # it shares variables with the scripts that source it
 # bench_lib.sh: what the benchmark scripts of tests/bench share (sourced by
 # bench_tracegen.sh, bench_sampling.sh and bench_depth.sh after they set
 # $prog).

@@ -83,6 +83,7 @@ rates=(0.5 0.25 0.125 0.0625 0.03125 0.015625)
 floors=(65536 0)
 seed_rates=(0.125 0.015625)
 
+# shellcheck source-path=SCRIPTDIR source=bench_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }
 build=$1 out=$2

@@ -48,6 +48,7 @@ runs=${RUNS:-3}
 check_rel=${CHECK_HITS_REL:-0.03}
 res_w=1920 res_h=1080
 
+# shellcheck source-path=SCRIPTDIR source=bench_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/bench_lib.sh"
 [ $# -eq 2 ] || { printf 'usage: %s BUILD_DIR OUT.md\n' "$0" >&2; exit 2; }
 build=$1 out=$2
