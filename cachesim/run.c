@@ -14,7 +14,10 @@
 **     changes nothing; OPT's decisions depend only on the order of next
 **     uses, which cutting keeps.  So the cut stream gives the same misses
 **     with fewer steps (the tests check it against a reference that replays
-**     every read).  Streams are shared: every config whose
+**     every read).  The cut pays only where a step is dear (stack
+**     distances, the all-associativity pass, the distinct count, OPT's
+**     next uses): when every stream of a run feeds caches only, no stream
+**     is cut (split_uncut).  Streams are shared: every config whose
 **     level d has 8-node lines reads the same stream.
 **   - A consumer is one (config, level) whose outcome needs the stream: a
 **     simulated cache, or a level read off the stream's stack-distance
@@ -107,7 +110,8 @@ typedef struct stream {
   int need_sd;                   /* compute stack distances (3C, curves) */
   int need_distinct;             /* count distinct lines (no sd, 8-node lines) */
   int need_next;                 /* build next-use tables (OPT) */
-  uint64_t *buf;                 /* this block's collapsed lines */
+  uint64_t *buf;                 /* this block's lines (runs cut, unless
+                                    R->uncut) */
   uint64_t *dist;                /* their stack distances, when need_sd */
   size_t n, cap;                 /* used and allocated entries of buf */
   uint64_t kept;                 /* reads this unit, after collapsing */
@@ -189,6 +193,8 @@ typedef struct runner {
   uint8_t *again;                /* [nstreams] the last line was a repeat */
   uint64_t threshold;            /* SHARDS: keep a line if hash >> 40 < this */
   int simple;                    /* split_simple applies (see there) */
+  int uncut;                     /* ... and split_uncut: no stream needs its
+                                    runs cut (see there) */
   uint64_t *sink;                /* [CS_BLOCK] where split_simple drops the
                                     reads of depths no stream wants */
   consumer *cons;
@@ -732,6 +738,11 @@ static void build_routes(runner *R) {
     R->route[d][k] = -1;
     R->simple &= k <= 1;
   }
+  R->uncut = R->simple;
+  for (size_t i = 0; i < R->nstreams; i++) {
+    const stream *s = &R->streams[i];
+    R->uncut &= !s->need_sd && !s->need_distinct && !s->need_next && !s->aa_ways;
+  }
 }
 
 /* Route code to root stream si: the stream's line of it, unless it is the
@@ -811,6 +822,45 @@ static cs_status split_simple(runner *R, const uint64_t *codes, size_t n, uint64
   return CS_OK;
 }
 
+/* Step 2's inner loop when, beyond R->simple, every stream feeds simulated
+** caches only (R->uncut).  Cutting runs (the essay) saves work for the
+** consumers whose step is dear, the stack distances, the all-associativity
+** pass and the distinct count; a cache's engine takes a repeat of the line
+** it just saw in a few nanoseconds, about what the cut's own bookkeeping
+** costs per read (a state chain per depth through memory: 1.7 ns against
+** 0.9 here on the benchmark trace).  So the streams get every read and the
+** loop only moves codes: one write position per count of leading zeros
+** (a node of depth d has its leading one at bit 3d), which is also how
+** reads are counted per depth.  Slots of depths nobody reads, and of
+** counts that no valid code has, write to the sink. */
+static cs_status split_uncut(runner *R, const uint64_t *codes, size_t n, uint64_t *per_depth) {
+  uint64_t *at[64], *from[64];
+  unsigned sh[64];
+  for (unsigned z = 0; z < 64; z++) {
+    unsigned d = (63 - z) / 3;
+    long si = (63 - z) % 3 == 0 && d < R->depth ? R->route[d][0] : -1;
+    at[z] = from[z] = si >= 0 ? R->streams[si].buf : R->sink;
+    sh[z] = si >= 0 && R->streams[si].line_nodes == 8 ? 3 : 0;
+  }
+  for (size_t i = 0; i < n; i++) {
+    uint64_t code = codes[i];
+    unsigned z = (unsigned)__builtin_clzll(code | 1);
+    uint64_t *p = at[z];
+    *p = code >> sh[z];
+    at[z] = p + 1;
+  }
+  for (unsigned z = 0; z < 64; z++) {
+    size_t k = (size_t)(at[z] - from[z]);
+    unsigned d = (63 - z) / 3;
+    if (k && ((63 - z) % 3 || d >= R->depth)) return CS_E_TRACE;  /* the reader checks */
+    if (!k) continue;
+    per_depth[d] += k;
+    long si = R->route[d][0];
+    if (si >= 0) R->streams[si].n = k;
+  }
+  return CS_OK;
+}
+
 /* Step 2's inner loop: append codes[0..n) to the streams (route_line) and
 ** count reads per depth.  The streams' buffers hold one block. */
 static cs_status split_block(runner *R, const uint64_t *codes, size_t n, uint64_t *per_depth) {
@@ -822,7 +872,8 @@ static cs_status split_block(runner *R, const uint64_t *codes, size_t n, uint64_
     if (st) return st;
   }
   if (R->simple) {
-    cs_status st = split_simple(R, codes, n, per_depth);
+    cs_status st = R->uncut ? split_uncut(R, codes, n, per_depth)
+                            : split_simple(R, codes, n, per_depth);
     for (size_t i = 0; i < R->nstreams; i++) R->streams[i].kept += R->streams[i].n;
     return st;
   }

@@ -12,14 +12,15 @@
 ** runs them:
 **
 **   1. Every registered policy (cs_policy_at) on many geometries at once
-**      (ways 1, 2, 3, 4, 8, 64, full; sets 1..64 and counts that are not
+**      (ways 1 to 8, 32, 64, full; sets 1..64 and counts that are not
 **      powers of two under xor; 1- and 8-node lines; index low and xor;
 **      caches smaller than the footprint and caches holding all of it;
 **      per-depth overrides; unified caches), over three kinds of trace:
 **      uniformly random codes over a few depths, octree-like rays
 **      (root-to-leaf descents with backtracking, consecutive rays sharing
 **      a prefix, as tracegen writes them) and streams of long repeats.
-**      On the same rows: OPT misses no more than any other policy.
+**      On the same rows: OPT misses no more than any other policy.  Then
+**      each config alone without the 3C split, whose streams are not cut.
 **   2. Structural checks on every run: rows in the documented order,
 **      total rows and CS_UNIT_ALL rows are sums, 3C sums to the misses,
 **      OsM reads are the misses, `how` is consistent with the options.
@@ -374,7 +375,8 @@ static const geo geos[] = {
   {24, 8, 1, CS_INDEX_XOR},     {40, 4, 8, CS_INDEX_XOR},    {6, 0, 1, CS_INDEX_XOR},
   {128, 64, 1, CS_INDEX_LOW},   {33, 0, 1, CS_INDEX_LOW},    {512, 0, 1, CS_INDEX_LOW},
   {4096, 0, 1, CS_INDEX_LOW},   {4096, 0, 8, CS_INDEX_XOR},  {4096, 64, 1, CS_INDEX_LOW},
-  {2048, 32, 8, CS_INDEX_LOW},
+  {2048, 32, 8, CS_INDEX_LOW},  {40, 5, 1, CS_INDEX_XOR},    {48, 6, 8, CS_INDEX_LOW},
+  {56, 7, 1, CS_INDEX_LOW},
 };
 #define NGEOS (sizeof geos / sizeof geos[0])
 
@@ -502,6 +504,19 @@ static void test_policies_on(const char *kind, mtrace *m) {
     cs_run *run = run_all_modes(what, path, cf, n, m, ref);
     if (run) record_bound(&b, pi, run, cf, n, geo_of);
     cs_run_free(run);
+    /* Each config alone and without the 3C split: its streams feed only
+    ** caches, so they are not cut (run.c, split_uncut). */
+    for (size_t i = 0; i < n; i++) {
+      cs_status st;
+      cs_diag d;
+      cs_run *one = run_path(path, &cf[i], 1, 1, 1, 0, &st, &d);
+      if (!T_EQ_INT(st, CS_OK)) continue;
+      char label[200];
+      snprintf(label, sizeof label, "%s, config %.63s alone (no 3C)", what, cf[i].name);
+      unsigned long bad = check_run(label, one, &cf[i], 1, m, &ref[i], 1, 0);
+      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
+      cs_run_free(one);
+    }
     ref_free(ref, n);
   }
   T_CHECK(opt_index != SIZE_MAX);
