@@ -148,7 +148,8 @@ fmt_status fmt_rdec_init(fmt_rdec *s, const uint8_t *stream, size_t len, unsigne
 **   2. ROOT and JUMP check rule 6 (a ray must be open) and rule 3.
 **   3. RAY ends the ray before it, so the decoder notes its state there
 **      (the window may end at it), records the offset, and in prefix mode
-**      copies the first n codes of the previous ray (rule 5).
+**      copies the first n codes of the previous ray (rule 5); the RAYs
+**      that follow it directly and copy nothing take a short loop;
 **   4. Out of room for a read: if the buffer had room for every read the
 **      chunk still promised, there are too many (rule 7).  Otherwise, and
 **      when ray_start is full, the window ends at the last RAY and the
@@ -253,6 +254,21 @@ fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *r
             out += n;
             prev = out[-1];
           }
+        }
+        /* 3b. The RAYs that follow at once, with a copy count of 0 (a ray
+        ** that misses the octree reads nothing: most of a frame's rays),
+        ** in a loop of their own; each is a RAY of step 3 that copies
+        ** nothing, and anything else goes the long way. */
+        while (p < end && *p == FMT_SYM_RAY && (!s->P || (q < qend && *q == 0)) &&
+               rays < s->R && nr + 1 < rcap) {
+          mp = p++;
+          mq = q;
+          q += s->P != 0;
+          last = cur;
+          last_len = (size_t)(out - cur);
+          cur = out;
+          ray_start[nr++] = (uint32_t)(out - base);
+          rays++;
         }
         break;
       default:

@@ -8,7 +8,7 @@
 **      change of a good one.
 **   3. Varint edge cases: 10-byte maximum, overlong and overflowing forms.
 **   4. Windows (fmt_rdec_window): a stream of rays with prefix copies,
-**      empty rays and a ray longer than the buffer, decoded a window at a
+**      empty rays (alone and in runs) and a ray longer than the buffer, decoded a window at a
 **      time with every small buffer size, gives the whole decode's rays.
 */
 #include <string.h>
@@ -116,14 +116,17 @@ static void test_varint(void) {
 }
 
 /* 4. Rays down a depth-6 octree: each shares a random prefix with the one
-** before (so prefix mode copies), some are empty, one is long. */
+** before (so prefix mode copies), some are empty, alone and in runs (at
+** the start, inside and at the end: the decoder's loop for RAYs that copy
+** nothing), one is long. */
 static void test_windows(void) {
   enum { NR = 120, D = 6 };
   uint64_t rays[NR][64];
   size_t len[NR];
   uint64_t A = 0;
   for (int r = 0; r < NR; r++) {
-    size_t n = r % 17 == 5 ? 0 : r == 60 ? 40 : 1 + t_randn(D);
+    int empty = r % 17 == 5 || r < 3 || (r >= 30 && r < 38) || r >= NR - 3;
+    size_t n = empty ? 0 : r == 60 ? 40 : 1 + t_randn(D);
     uint64_t c = 1;
     for (size_t k = 0; k < n; k++) {
       if (k && r && k < len[r - 1] && t_randn(3)) c = rays[r - 1][k];
