@@ -365,6 +365,12 @@ struct cs_aa {
                                     accesses (cold) are not searched for,
                                     and neither is counted here */
   uint64_t cold;                 /* first accesses: absent everywhere */
+  uint64_t prev;                 /* the line accessed last (CS_NO_LINE at
+                                    first): an access that repeats it is the
+                                    most recent of its set at every set
+                                    count, so it changes nothing and is
+                                    skipped (the streams that feed the pass
+                                    may keep their runs whole) */
   uint64_t *seen;                /* filter of the lines accessed so far:
                                     bit (l ^ l >> seen_shift) & seen_mask
                                     is set for every accessed line l, so a
@@ -405,6 +411,7 @@ cs_aa *cs_aa_create_levels(unsigned nlev, const unsigned *ways, uint64_t max_lin
   if (!a) return NULL;
   a->nlev = nlev;
   a->ways = wmax;
+  a->prev = CS_NO_LINE;
   a->max_line = max_line;
   a->narrow = max_line < UINT32_MAX;
   a->lw = calloc(nlev, sizeof *a->lw);
@@ -492,19 +499,29 @@ static inline int aa_first(cs_aa *a, uint64_t line) {
 #undef AA_
 
 void cs_aa_access(cs_aa *a, uint64_t line) {
-  if (a->narrow) aa32_access(a, line, aa_first(a, line));
-  else aa64_access(a, line, aa_first(a, line));
+  cs_aa_access_n(a, &line, NULL, 1);
 }
 
+/* The loop of one key width; a repeat of the line before is skipped (see
+** cs_aa.prev), and first accesses are told apart by dist when given, else
+** by the filter. */
+#define AA_LOOP(access)                                                     \
+  do {                                                                     \
+    uint64_t prev = a->prev;                                               \
+    for (size_t i = 0; i < n; i++) {                                       \
+      const uint64_t line = lines[i];                                      \
+      if (line == prev) continue;                                          \
+      prev = line;                                                         \
+      access(a, line, dist ? dist[i] == CS_SD_COLD : aa_first(a, line));   \
+    }                                                                      \
+    a->prev = prev;                                                        \
+  } while (0)
+
 void cs_aa_access_n(cs_aa *a, const uint64_t *lines, const uint64_t *dist, size_t n) {
-  if (a->narrow) {
-    if (dist) for (size_t i = 0; i < n; i++) aa32_access(a, lines[i], dist[i] == CS_SD_COLD);
-    else for (size_t i = 0; i < n; i++) aa32_access(a, lines[i], aa_first(a, lines[i]));
-  } else {
-    if (dist) for (size_t i = 0; i < n; i++) aa64_access(a, lines[i], dist[i] == CS_SD_COLD);
-    else for (size_t i = 0; i < n; i++) aa64_access(a, lines[i], aa_first(a, lines[i]));
-  }
+  if (a->narrow) AA_LOOP(aa32_access);
+  else AA_LOOP(aa64_access);
 }
+#undef AA_LOOP
 
 /* misses[s][w-1] = accesses found at a position >= w, or absent, first
 ** accesses included. */

@@ -15,9 +15,11 @@
 **     uses, which cutting keeps.  So the cut stream gives the same misses
 **     with fewer steps (the tests check it against a reference that replays
 **     every read).  The cut pays only where a step is dear (stack
-**     distances, the all-associativity pass, the distinct count, OPT's
-**     next uses): when every stream of a run feeds caches only, no stream
-**     is cut (split_uncut).  Streams are shared: every config whose
+**     distances, the distinct count, OPT's next uses): when no stream of a
+**     run needs those, no stream is cut (split_uncut); caches take a
+**     repeat in a few nanoseconds, and the all-associativity pass skips
+**     a repeat of the line before by itself.  Streams are shared: every
+**     config whose
 **     level d has 8-node lines reads the same stream.
 **   - A consumer is one (config, level) whose outcome needs the stream: a
 **     simulated cache, or a level read off the stream's stack-distance
@@ -741,7 +743,7 @@ static void build_routes(runner *R) {
   R->uncut = R->simple;
   for (size_t i = 0; i < R->nstreams; i++) {
     const stream *s = &R->streams[i];
-    R->uncut &= !s->need_sd && !s->need_distinct && !s->need_next && !s->aa_ways;
+    R->uncut &= !s->need_sd && !s->need_distinct && !s->need_next;
   }
 }
 
@@ -822,13 +824,15 @@ static cs_status split_simple(runner *R, const uint64_t *codes, size_t n, uint64
   return CS_OK;
 }
 
-/* Step 2's inner loop when, beyond R->simple, every stream feeds simulated
-** caches only (R->uncut).  Cutting runs (the essay) saves work for the
-** consumers whose step is dear, the stack distances, the all-associativity
-** pass and the distinct count; a cache's engine takes a repeat of the line
-** it just saw in a few nanoseconds, about what the cut's own bookkeeping
-** costs per read (a state chain per depth through memory: 1.7 ns against
-** 0.9 here on the benchmark trace).  So the streams get every read and the
+/* Step 2's inner loop when, beyond R->simple, no stream feeds stack
+** distances, a distinct count or next uses (R->uncut).  Cutting runs (the
+** essay) saves work for those consumers, whose step is dear; a cache's
+** engine takes a repeat of the line it just saw in a few nanoseconds, and
+** the all-associativity pass skips one outright, which together cost less
+** than the cut's own bookkeeping per read (a state chain per depth through
+** memory: 1.7 ns against 0.9 here on the benchmark trace; the one-config
+** and LRU-batch figures of results/bench/cachesim.md gained about 20% and
+** 4%).  So the streams get every read and the
 ** loop only moves codes: one write position per count of leading zeros
 ** (a node of depth d has its leading one at bit 3d), which is also how
 ** reads are counted per depth.  Slots of depths nobody reads, and of

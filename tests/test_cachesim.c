@@ -20,7 +20,9 @@
 **      (root-to-leaf descents with backtracking, consecutive rays sharing
 **      a prefix, as tracegen writes them) and streams of long repeats.
 **      On the same rows: OPT misses no more than any other policy.  Then
-**      each config alone without the 3C split, whose streams are not cut.
+**      each config alone without the 3C split, whose streams are not cut,
+**      and a batch of LRU configs that share all-associativity passes fed
+**      such streams.
 **   2. Structural checks on every run: rows in the documented order,
 **      total rows and CS_UNIT_ALL rows are sums, 3C sums to the misses,
 **      OsM reads are the misses, `how` is consistent with the options.
@@ -485,6 +487,40 @@ static unsigned long check_bound(const bound *b, size_t npol, size_t opt_index, 
   return compared;
 }
 
+/* A batch of set-associative LRU configs of 1-node lines and low index,
+** every geometry of geos[] that has them, without the 3C split: they share
+** one all-associativity pass per depth, fed streams whose runs are not cut
+** (run.c, split_uncut), unless analytic decisions are off. */
+static void test_lru_batch(const char *kind, const char *path, const mtrace *m) {
+  cs_config *cf = calloc(NGEOS, sizeof *cf);
+  size_t n = 0;
+  for (size_t gi = 0; gi < NGEOS; gi++) {
+    if (geos[gi].line_nodes != 1 || geos[gi].index != CS_INDEX_LOW) continue;
+    char name[CS_NAME_MAX + 1];
+    geo_name(name, sizeof name, "b", cs_policy_find("lru"), &geos[gi]);
+    cs_config_init(&cf[n], name);
+    set_geo(&cf[n].deflt, &geos[gi], cs_policy_find("lru"), 1);
+    n++;
+  }
+  T_CHECK(n >= 8);
+  ref_counts **ref = ref_all(m, cf, n);
+  for (int analytic = 0; analytic <= 1; analytic++)
+    for (unsigned threads = 1; threads <= 2; threads++) {
+      cs_status st;
+      cs_diag d;
+      cs_run *run = run_path(path, cf, n, analytic, threads, 0, &st, &d);
+      if (!T_EQ_INT(st, CS_OK)) continue;
+      char label[200];
+      snprintf(label, sizeof label, "%s trace, LRU batch (analytic %d, threads %u, no 3C)", kind,
+               analytic, threads);
+      unsigned long bad = check_run(label, run, cf, n, m, ref, analytic, 0);
+      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
+      cs_run_free(run);
+    }
+  ref_free(ref, n);
+  free(cf);
+}
+
 static void test_policies_on(const char *kind, mtrace *m) {
   char path[300];
   if (mt_write(m, kind, "test_cachesim", 1000, path, sizeof path)) return;
@@ -521,6 +557,7 @@ static void test_policies_on(const char *kind, mtrace *m) {
   }
   T_CHECK(opt_index != SIZE_MAX);
   if (opt_index != SIZE_MAX) T_CHECK(check_bound(&b, npol, opt_index, m) > 0);
+  test_lru_batch(kind, path, m);
   free(cf);
   unlink(path);
 }
