@@ -80,13 +80,33 @@ void fmt_advise_huge(void *p, size_t bytes) {
   if (e > a) (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
 }
 
+/* The x86-64 huge page, to which fmt_huge_alloc aligns and rounds.
+** Default 2 MB. */
+#define FMT_HUGE_ALIGN ((size_t)2 << 20)
+
+void *fmt_huge_alloc(size_t bytes) {
+  if (bytes < FMT_HUGE_BYTES) return malloc(bytes ? bytes : 1);
+  if (bytes > SIZE_MAX - FMT_HUGE_ALIGN) return NULL;
+  size_t r = (bytes + FMT_HUGE_ALIGN - 1) & ~(FMT_HUGE_ALIGN - 1);
+  void *p = NULL;
+  if (posix_memalign(&p, FMT_HUGE_ALIGN, r)) return NULL;
+  fmt_advise_huge(p, r);
+  return p;
+}
+
 fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
   if (*cap >= need) return FMT_OK;
   size_t c = *cap ? *cap : 16;
   while (c < need) c *= 2;
-  void *q = realloc(*p, c * elem);
-  if (!q) return FMT_E_NOMEM;
-  fmt_advise_huge(q, c * elem);
+  if (c > SIZE_MAX / elem) return FMT_E_NOMEM;
+  void *q;
+  if (c * elem >= FMT_HUGE_BYTES) {
+    if (!(q = fmt_huge_alloc(c * elem))) return FMT_E_NOMEM;
+    if (*p) memcpy(q, *p, *cap * elem);
+    free(*p);
+  } else if (!(q = realloc(*p, c * elem))) {
+    return FMT_E_NOMEM;
+  }
   *p = q;
   *cap = c;
   return FMT_OK;

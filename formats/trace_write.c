@@ -102,22 +102,15 @@ void fmt_trace_header_init(fmt_trace_header *h) {
 /* ------------------------------------------------------------- helpers */
 
 /* zstd's own memory (the compressor's tables, several MB at level 9) comes
-** from tw_zalloc, which aligns a large block to TW_HUGE_ALIGN so that it
-** can sit in whole huge pages, and advises them (fmt_advise_huge): touching
-** those tables the first time, in 4 KB pages, was measured at a tenth of a
-** render with -o (each page fault is costly in a virtual machine).  Only
-** advice, so the output bytes never depend on it.  Default alignment 2 MB,
-** the x86-64 huge page. */
-#define TW_HUGE_ALIGN ((size_t)2 << 20)
+** from tw_zalloc, that is fmt_huge_alloc, so that its large blocks sit in
+** whole huge pages: touching those tables the first time, in 4 KB pages,
+** was measured at a tenth of a render with -o (each page fault is costly
+** in a virtual machine).  Only advice, so the output bytes never depend on
+** it. */
 
 static void *tw_zalloc(void *opaque, size_t size) {
   (void)opaque;
-  if (size < TW_HUGE_ALIGN / 2) return malloc(size);   /* small: as is */
-  size_t r = (size + TW_HUGE_ALIGN - 1) & ~(TW_HUGE_ALIGN - 1);
-  void *p = NULL;
-  if (posix_memalign(&p, TW_HUGE_ALIGN, r)) return NULL;
-  fmt_advise_huge(p, r);
-  return p;
+  return fmt_huge_alloc(size);
 }
 
 static void tw_zfree(void *opaque, void *p) {

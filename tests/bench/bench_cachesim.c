@@ -33,7 +33,11 @@
 **      both replay every level) over it.
 **
 ** Accesses are the trace's node reads; a run of 64 configs over A reads
-** counts 64 A config-accesses.  The report is Markdown, to stdout and,
+** counts 64 A config-accesses.  The report names the CPU the process ran
+** on at its start and at its end (sched_getcpu): on the 2-vCPU VM of
+** results/bench the two vCPUs differed by up to 40% at times, in either
+** direction, so a comparison of two builds should pin both to one
+** (taskset -c N).  The report is Markdown, to stdout and,
 ** with --out, atomically to a file.  Exit status 0, 1 on a failure, 2 on a
 ** bad command line.
 */
@@ -42,6 +46,7 @@
 #include "refsim.h"
 
 #include <inttypes.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -124,6 +129,7 @@ static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int an
 }
 
 int main(int argc, char **argv) {
+  const int cpu0 = sched_getcpu();
   const char *trace = NULL, *out = NULL;
   int reps = 5;
   long ref_acc = 200000;
@@ -236,7 +242,8 @@ int main(int argc, char **argv) {
   char rep[8192];
   int n = snprintf(rep, sizeof rep,
     "# cachesim speed (issue 4 section 5)\n\n"
-    "Made with `build/bin/bench_cachesim %s --reps %d --ref-accesses %ld` on %s %s.\n"
+    "Made with `build/bin/bench_cachesim %s --reps %d --ref-accesses %ld` on %s %s, "
+    "CPU %d at the start and %d at the end.\n"
     "Trace: scene %s, depth %u, %ux%u, tile %u, %u unit(s), %" PRIu64 " node reads "
     "(%.1f MB file).  One thread for every figure; best of %d runs; decode included.\n\n"
     "| figure | time (s) | rate | target |\n|---|---|---|---|\n"
@@ -254,7 +261,7 @@ int main(int argc, char **argv) {
     "Replayed one config over the naive reference: %.0fx.  Misses of the one config: %" PRIu64
     " (the same analytic, replayed and with 3C); of the batches: %" PRIu64 " and %" PRIu64
     ".\n",
-    trace, reps, ref_acc, un.sysname, un.machine, h->scene, h->depth, h->width, h->height,
+    trace, reps, ref_acc, un.sysname, un.machine, cpu0, sched_getcpu(), h->scene, h->depth, h->width, h->height,
     h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
     t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
     t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
