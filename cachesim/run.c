@@ -19,8 +19,7 @@
 **     run needs those, no stream is cut (split_uncut); caches take a
 **     repeat in a few nanoseconds, and the all-associativity pass skips
 **     a repeat of the line before by itself.  Streams are shared: every
-**     config whose
-**     level d has 8-node lines reads the same stream.
+**     config whose level d has 8-node lines reads the same stream.
 **   - A consumer is one (config, level) whose outcome needs the stream: a
 **     simulated cache, or a level read off the stream's stack-distance
 **     histogram.  Levels whose outcome is known are decided before the pass
@@ -116,7 +115,8 @@ typedef struct stream {
                                     R->uncut) */
   uint64_t *dist;                /* their stack distances, when need_sd */
   size_t n, cap;                 /* used and allocated entries of buf */
-  uint64_t kept;                 /* reads this unit, after collapsing */
+  uint64_t kept;                 /* reads this unit, after cutting (all of
+                                    them when R->uncut) */
   uint64_t base;                 /* collapsed index of buf[0] */
   cs_sd *sd;                     /* stack distances, when need_sd */
   uint64_t *hist;                /* hist[k]: reuses at distance k; at the
@@ -832,8 +832,8 @@ static cs_status split_simple(runner *R, const uint64_t *codes, size_t n, uint64
 ** than the cut's own bookkeeping per read (a state chain per depth through
 ** memory: 1.7 ns against 0.9 here on the benchmark trace; the one-config
 ** and LRU-batch figures of results/bench/cachesim.md gained about 20% and
-** 4%).  So the streams get every read and the
-** loop only moves codes: one write position per count of leading zeros
+** 4%).  So the streams get every read and the loop only moves codes: one
+** write position per count of leading zeros
 ** (a node of depth d has its leading one at bit 3d), which is also how
 ** reads are counted per depth.  Slots of depths nobody reads, and of
 ** counts that no valid code has, write to the sink. */
