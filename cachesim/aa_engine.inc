@@ -18,6 +18,23 @@ static inline AA_KEY *AA_(set)(const aa_level *l, uint64_t line, unsigned *h) {
   return (AA_KEY *)l->tag + k * l->W;
 }
 
+/* st[1..n] = st[0..n-1].  Short moves, the common ones, are a loop: a
+** library call costs more than moving a few entries, and it sits on the
+** chain through memory that links consecutive accesses to one set (the
+** empty asm keeps the compiler from making the loop a memmove call again).
+** Longer ones are memmove's.  The bound is CS_AA_SHORT_MOVE (curve.c). */
+static inline void AA_(up)(AA_KEY *st, size_t n) {
+  if (n > CS_AA_SHORT_MOVE) {
+    memmove(st + 1, st, n * sizeof *st);
+    return;
+  }
+  for (size_t q = n; q > 0; q--) {
+    AA_KEY v = st[q - 1];
+    __asm__("" : "+r"(v));
+    st[q] = v;
+  }
+}
+
 /* Put key at the front of a stack whose line is absent, dropping the
 ** oldest entry of a full one. */
 static inline void AA_(push)(const aa_level *l, uint64_t line, AA_KEY *st, unsigned h,
@@ -27,7 +44,7 @@ static inline void AA_(push)(const aa_level *l, uint64_t line, AA_KEY *st, unsig
     st[h] = key;
     l->head[line & l->mask] = (uint8_t)h;
   } else {
-    memmove(st + 1, st, (l->W - 1) * sizeof *st);
+    AA_(up)(st, l->W - 1);
     st[0] = key;
   }
 }
@@ -56,11 +73,11 @@ static inline unsigned AA_(ring_find)(const AA_KEY *st, unsigned h, unsigned fro
 static inline void AA_(ring_shift)(AA_KEY *st, unsigned h, unsigned p, unsigned W) {
   unsigned j = h + p;
   if (j >= W) {                  /* the run wraps: its part at 0.. first */
-    memmove(st + 1, st, (j - W) * sizeof *st);
+    AA_(up)(st, j - W);
     st[0] = st[W - 1];
     j = W - 1;
   }
-  memmove(st + h + 1, st + h, (j - h) * sizeof *st);
+  AA_(up)(st + h, j - h);
 }
 
 /* One access; `first` is 1 when the line is known never to have been
@@ -85,7 +102,9 @@ static inline void AA_(ring_shift)(AA_KEY *st, unsigned h, unsigned p, unsigned 
 **   2. For each coarser one, from the finest to the coarsest, the line is
 **      not at position 0: search its set's stack from position `from`
 **      (>= 1; nothing before it can be the line), stopping at an empty
-**      entry or the end.
+**      entry or the end.  Position 1 is tried first, and a find there is
+**      a swap with the head: at the coarsest set counts it is the most
+**      common hit (a line read again after one other line of its set).
 **   3. Absent: count a miss, put the line at the front; the coarser sets
 **      are searched from this stack's depth on (and not at all once that
 **      depth reaches their own).
@@ -115,7 +134,16 @@ static inline void AA_(access)(cs_aa *a, uint64_t line, int first) {
     const unsigned W = l->W;
     AA_KEY *st = AA_(set)(l, line, &h);
     unsigned p = W;
-    if (from < W) {                                                    /* 2 */
+    if (from == 1 && W > 1) {                                          /* 2 */
+      const unsigned j = h + 1 == W ? 0 : h + 1;
+      if (st[j] == key) {               /* position 1: swap with the head */
+        l->hist[1]++;
+        st[j] = st[h];
+        st[h] = key;
+        continue;
+      }
+    }
+    if (from < W) {
       if (!l->head) {
         for (unsigned q = from; q < W; q++) {
           AA_KEY v = st[q];
@@ -134,7 +162,7 @@ static inline void AA_(access)(cs_aa *a, uint64_t line, int first) {
     }
     l->hist[p]++;                                                      /* 4 */
     if (!l->head) {
-      memmove(st + 1, st, p * sizeof *st);
+      AA_(up)(st, p);
     } else {
       AA_(ring_shift)(st, h, p, W);
     }

@@ -487,6 +487,12 @@ static inline int aa_first(cs_aa *a, uint64_t line) {
   return first;
 }
 
+/* Entries moved by a loop rather than memmove in the all-associativity
+** stacks (aa_engine.inc, up()).  Default 12: on the benchmark batch the
+** loop made the pass about 10% faster at that bound, most moves being of
+** a few entries; a long move is memmove's, which is faster there. */
+#define CS_AA_SHORT_MOVE 12
+
 #define AA_KEY uint32_t
 #define AA_(x) aa32_##x
 #include "aa_engine.inc"
