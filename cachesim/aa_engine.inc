@@ -51,7 +51,10 @@ static inline void AA_(push)(const aa_level *l, uint64_t line, AA_KEY *st, unsig
 
 /* The position of key in a ring of W entries with head h, searching from
 ** position `from` on; W when absent (an empty entry ends the search: the
-** empties are the oldest).  The ring is walked as its two straight runs. */
+** empties are the oldest).  The ring is walked as its two straight runs.
+** A plain array is this ring with h = 0; the access loop searches and
+** shifts those inline (merging them here measured about 2% slower on the
+** benchmark batch, the fine set counts being plain and hot). */
 static inline unsigned AA_(ring_find)(const AA_KEY *st, unsigned h, unsigned from, unsigned W,
                                       AA_KEY key) {
   unsigned j = h + from >= W ? h + from - W : h + from, q = from, left = W - from;
@@ -85,9 +88,10 @@ static inline void AA_(ring_shift)(AA_KEY *st, unsigned h, unsigned p, unsigned 
 ** absent from every stack: nothing to search (the deepest octree levels
 ** are mostly such first reads; a first access the filter cannot tell
 ** apart is searched for, and not found, which gives the same counts).
-** And two facts about the stacks of 2^s and 2^(s+1) sets (low index).  Inclusion: the line's set at 2^(s+1)
-** sets holds a subset of the lines of its set at 2^s, in the same recency
-** order, so the line's position there is at most its position at 2^s.
+** And two facts about the stacks of 2^s and 2^(s+1) sets (low index).
+** Inclusion: the line's set at 2^(s+1) sets holds a subset of the lines of
+** its set at 2^s, in the same recency order, so the line's position there
+** is at most its position at 2^s.
 ** And so, if the line is the most recent of its set at 2^s sets (position
 ** 0), it is at position 0 at every finer set count too, where an access
 ** changes nothing.  Most accesses of an octree depth are such repeats at
@@ -144,7 +148,7 @@ static inline void AA_(access)(cs_aa *a, uint64_t line, int first) {
       }
     }
     if (from < W) {
-      if (!l->head) {
+      if (!l->head) {           /* ring_find with h = 0, without its runs */
         for (unsigned q = from; q < W; q++) {
           AA_KEY v = st[q];
           if (v == key) { p = q; break; }
