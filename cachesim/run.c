@@ -833,10 +833,10 @@ static cs_status split_simple(runner *R, const uint64_t *codes, size_t n, uint64
 ** memory: 1.7 ns against 0.9 here on the benchmark trace; the one-config
 ** and LRU-batch figures of results/bench/cachesim.md gained about 20% and
 ** 4%).  So the streams get every read and the loop only moves codes: one
-** write position per count of leading zeros
-** (a node of depth d has its leading one at bit 3d), which is also how
-** reads are counted per depth.  Slots of depths nobody reads, and of
-** counts that no valid code has, write to the sink. */
+** write position per count of leading zeros (a node of depth d has its
+** leading one at bit 3d), which is also how reads are counted per depth.
+** Slots of depths nobody reads, and of counts that no valid code has,
+** write to the sink. */
 static cs_status split_uncut(runner *R, const uint64_t *codes, size_t n, uint64_t *per_depth) {
   uint64_t *at[64], *from[64];
   unsigned sh[64];
@@ -1394,9 +1394,11 @@ static void runner_free(runner *R) {
 }
 
 /* Invariants at a unit's end (checked under assert): every replayed cache
-** saw exactly its stream's cut reads, every histogram counts each of its
-** stream's reads once, and no replicate of a sample holds more reads than
-** the sample. */
+** saw exactly its stream's cut reads, and no replicate of a sample holds
+** more reads than the sample.  (That every histogram counts each of its
+** stream's reads once is checked in every build, at the unit's end in
+** cs_run_trace: a short count there means the stack-distance pass ran out
+** of memory.) */
 #ifndef NDEBUG
 static int unit_invariants(const runner *R) {
   for (size_t i = 0; i < R->ncons; i++) {
@@ -1405,9 +1407,6 @@ static int unit_invariants(const runner *R) {
   }
   for (size_t i = 0; i < R->nstreams; i++) {
     const stream *s = &R->streams[i];
-    uint64_t h = s->cold;
-    for (uint64_t k = 0; k < s->hist_len; k++) h += s->hist[k];
-    if (s->sd && h != s->kept) return 0;
     for (int g = 0; g < CS_SAMPLE_GROUPS; g++)
       if (s->rep[g] >= 0 && R->streams[s->rep[g]].kept > s->kept) return 0;
   }
