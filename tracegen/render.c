@@ -308,6 +308,19 @@ typedef struct jbuf {
   size_t rcap;               /* rays len and hit have room for */
 } jbuf;
 
+/* Room for at least `need` reads in b->reads, doubling; 0 when out of
+** memory (b unchanged). */
+static int jbuf_reserve(jbuf *b, size_t need) {
+  if (b->cap >= need) return 1;
+  size_t cap = b->cap ? b->cap : need;
+  while (cap < need) cap *= 2;
+  uint64_t *p = realloc(b->reads, cap * sizeof *p);
+  if (!p) return 0;
+  b->reads = p;
+  b->cap = cap;
+  return 1;
+}
+
 typedef struct job {
   unsigned unit;             /* its unit (octant: 0, shared order) */
   uint64_t tile0, ntiles;    /* tiles [tile0, tile0 + ntiles) of the unit */
@@ -503,14 +516,7 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
           ** its free room; a ray that does not fit is cast again into the
           ** worker's list and copied. */
           const size_t room = tg_direct_room ? tg_direct_room : 1;
-          if (b->cap - b->nreads < room) {
-            size_t cap = b->cap ? b->cap : 2 * room;
-            while (cap - b->nreads < room) cap *= 2;
-            uint64_t *p = realloc(b->reads, cap * sizeof *p);
-            if (!p) return TG_E_NOMEM;
-            b->reads = p;
-            b->cap = cap;
-          }
+          if (!jbuf_reserve(b, b->nreads + room)) return TG_E_NOMEM;
           tg_reads view = {b->reads + b->nreads, 0, b->cap - b->nreads, 1};
           tg_status st = trace_one(R->s, &cfg->method, &ray[q - p0], &view, &hit);
           nr = view.n;
@@ -518,14 +524,7 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
             st = trace_one(R->s, &cfg->method, &ray[q - p0], rd, &hit);
             if (st) return st;
             nr = rd->n;
-            if (b->nreads + nr > b->cap) {
-              size_t cap = b->cap;
-              while (cap < b->nreads + nr) cap *= 2;
-              uint64_t *p = realloc(b->reads, cap * sizeof *p);
-              if (!p) return TG_E_NOMEM;
-              b->reads = p;
-              b->cap = cap;
-            }
+            if (!jbuf_reserve(b, b->nreads + nr)) return TG_E_NOMEM;
             memcpy(b->reads + b->nreads, rd->c, nr * sizeof *rd->c);
           } else if (st) {
             return st;
