@@ -318,38 +318,43 @@ static unsigned long check_run(const char *what, const cs_run *run, const cs_con
   return bad;
 }
 
+/* Run the configs once, in one mode, and check every row against the
+** reference; label names the run in the messages.  The run is returned
+** when keep is set (NULL if it failed), else freed. */
+static cs_run *run_checked(const char *label, const char *path, const cs_config *cf, size_t n,
+                           const mtrace *m, ref_counts *const *ref, int analytic,
+                           unsigned threads, int three_c, int keep) {
+  cs_status st;
+  cs_diag diag;
+  cs_run *run = run_path(path, cf, n, analytic, threads, three_c, &st, &diag);
+  if (!T_EQ_INT(st, CS_OK)) {
+    fprintf(stderr, "  %s: cs_run_trace: %s\n", label, diag.msg);
+    return NULL;
+  }
+  unsigned long bad = check_run(label, run, cf, n, m, ref, analytic, three_c);
+  if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
+  if (keep) return run;
+  cs_run_free(run);
+  return NULL;
+}
+
 /* Run the configs in every mode (analytic off and on, 1 and 2 threads)
 ** and check each run; the analytic-off run of 1 thread is returned (for
 ** cross-policy checks), the others freed. */
 static cs_run *run_all_modes(const char *what, const char *path, const cs_config *cf, size_t n,
                              const mtrace *m, ref_counts *const *ref) {
   cs_run *keep = NULL;
+  char label[200];
   for (int analytic = 0; analytic <= 1; analytic++)
     for (unsigned threads = 1; threads <= 2; threads++) {
-      cs_status st;
-      cs_diag diag;
-      cs_run *run = run_path(path, cf, n, analytic, threads, 1, &st, &diag);
-      if (!T_EQ_INT(st, CS_OK)) {
-        fprintf(stderr, "  %s: cs_run_trace: %s\n", what, diag.msg);
-        continue;
-      }
-      char label[200];
       snprintf(label, sizeof label, "%s (analytic %d, threads %u)", what, analytic, threads);
-      unsigned long bad = check_run(label, run, cf, n, m, ref, analytic, 1);
-      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
-      if (!analytic && threads == 1) keep = run;
-      else cs_run_free(run);
+      cs_run *run = run_checked(label, path, cf, n, m, ref, analytic, threads, 1,
+                                !analytic && threads == 1);
+      if (run) keep = run;
     }
   /* Without the 3C split the misses are the same. */
-  cs_status st;
-  cs_diag diag;
-  cs_run *run = run_path(path, cf, n, 1, 1, 0, &st, &diag);
-  if (T_EQ_INT(st, CS_OK)) {
-    char label[200];
-    snprintf(label, sizeof label, "%s (no 3C)", what);
-    T_EQ_U64(check_run(label, run, cf, n, m, ref, 1, 0), 0);
-  }
-  cs_run_free(run);
+  snprintf(label, sizeof label, "%s (no 3C)", what);
+  run_checked(label, path, cf, n, m, ref, 1, 1, 0, 0);
   return keep;
 }
 
@@ -506,16 +511,10 @@ static void test_lru_batch(const char *kind, const char *path, const mtrace *m) 
   ref_counts **ref = ref_all(m, cf, n);
   for (int analytic = 0; analytic <= 1; analytic++)
     for (unsigned threads = 1; threads <= 2; threads++) {
-      cs_status st;
-      cs_diag d;
-      cs_run *run = run_path(path, cf, n, analytic, threads, 0, &st, &d);
-      if (!T_EQ_INT(st, CS_OK)) continue;
       char label[200];
       snprintf(label, sizeof label, "%s trace, LRU batch (analytic %d, threads %u, no 3C)", kind,
                analytic, threads);
-      unsigned long bad = check_run(label, run, cf, n, m, ref, analytic, 0);
-      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
-      cs_run_free(run);
+      run_checked(label, path, cf, n, m, ref, analytic, threads, 0, 0);
     }
   ref_free(ref, n);
   free(cf);
@@ -543,15 +542,9 @@ static void test_policies_on(const char *kind, mtrace *m) {
     /* Each config alone and without the 3C split: its streams feed only
     ** caches, so they are not cut (run.c, split_uncut). */
     for (size_t i = 0; i < n; i++) {
-      cs_status st;
-      cs_diag d;
-      cs_run *one = run_path(path, &cf[i], 1, 1, 1, 0, &st, &d);
-      if (!T_EQ_INT(st, CS_OK)) continue;
       char label[200];
       snprintf(label, sizeof label, "%s, config %.63s alone (no 3C)", what, cf[i].name);
-      unsigned long bad = check_run(label, one, &cf[i], 1, m, &ref[i], 1, 0);
-      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
-      cs_run_free(one);
+      run_checked(label, path, &cf[i], 1, m, &ref[i], 1, 1, 0, 0);
     }
     ref_free(ref, n);
   }
@@ -834,14 +827,9 @@ static void test_kinds_presets(void) {
   ** (a run of one kind of config takes paths a mixed batch does not). */
   for (size_t i = 0; i < n; i++)
     for (int analytic = 0; analytic <= 1; analytic++) {
-      cs_status st;
-      cs_run *one = run_path(path, &cf[i], 1, analytic, 1, 1, &st, &d);
-      if (!T_EQ_INT(st, CS_OK)) continue;
       char label[120];
       snprintf(label, sizeof label, "config %.63s alone (analytic %d)", cf[i].name, analytic);
-      unsigned long bad = check_run(label, one, &cf[i], 1, m, &ref[i], analytic, 1);
-      if (!T_EQ_U64(bad, 0)) fprintf(stderr, "  %s: %lu rows differ\n", label, bad);
-      cs_run_free(one);
+      run_checked(label, path, &cf[i], 1, m, &ref[i], analytic, 1, 1, 0);
     }
   ref_free(ref, n);
   if (run) {
