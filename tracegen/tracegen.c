@@ -48,6 +48,7 @@ static void usage(FILE *f) {
         "                [--threads N] [--zstd-level L] [--quiet]\n", f);
 }
 
+static int bad_arg(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 static int bad_arg(const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
