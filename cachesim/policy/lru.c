@@ -43,12 +43,14 @@ static uint32_t lru_order_empty(unsigned W) {
   for (unsigned i = 0; i < W; i++) o |= (uint32_t)(W - 1 - i) << (4 * i);
   return o;
 }
+#ifndef NDEBUG
 /* Invariant: an order of W ways holds each of 0..W-1 once, and zeros above. */
-static inline int lru_order_ok(uint32_t o, unsigned W) {
+static int lru_order_ok(uint32_t o, unsigned W) {
   unsigned seen = 0;
   for (unsigned i = 0; i < W; i++) seen |= 1u << ((o >> (4 * i)) & 15);
   return seen == (1u << W) - 1 && (W == 8 || o >> (4 * W) == 0);
 }
+#endif
 
 static void pol_reset(cs_cache *c) {
   if (c->ways > LRU_ORDERED_WAYS) {
