@@ -35,6 +35,7 @@
 #include "t.h"
 #include "vox.h"
 #include "vox_badvdb.h"
+#include "vox_vdb.h"
 #include "vox_int.h"
 #include "vox_ref.h"
 
@@ -758,17 +759,22 @@ static void test_roundtrip(void) {
   vox_mesh_free(seg);
 }
 
-static void expect_open(const char *path, vox_status want, const char *what) {
+/* Open path expecting status want and, when msg is not NULL, an error
+** message containing msg (the rule that fired). */
+static void expect_open_msg(const char *path, vox_status want, const char *msg, const char *what) {
   vox_scene *r = NULL;
   vox_error e;
   memset(&e, 0, sizeof e);
   vox_status st = vox_scene_open(path, &r, &e);
-  if (!T_EQ_INT(st, want)) {
-    char b[300];
-    fprintf(stderr, "  %s: %s\n", what, vox_error_format(&e, b, sizeof b));
-  }
+  char b[600];
+  if (!T_EQ_INT(st, want)) fprintf(stderr, "  %s: %s\n", what, vox_error_format(&e, b, sizeof b));
+  if (msg && !T_CHECK(strstr(vox_error_format(&e, b, sizeof b), msg) != NULL))
+    fprintf(stderr, "  %s: '%s' lacks '%s'\n", what, b, msg);
   T_CHECK(st == VOX_OK ? r != NULL : r == NULL);
   vox_scene_free(r);
+}
+static void expect_open(const char *path, vox_status want, const char *what) {
+  expect_open_msg(path, want, NULL, what);
 }
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -815,28 +821,32 @@ static void test_reader_errors(void) {
   const char *good = tmp("good.vdb"), *bad = tmp("bad.vdb");
   T_EQ_INT(vox_scene_write(s, good, NULL), VOX_OK);
   expect_open(good, VOX_OK, "good");
-  static const struct { int defect; vox_status want; const char *what; } cases[] = {
-    {VBAD_RENAME_GRID, VOX_E_FORMAT, "no voxels grid"},
-    {VBAD_FLOAT_GRID, VOX_E_FORMAT, "float grid"},
-    {VBAD_NO_DEPTH, VOX_E_FORMAT, "no depth"},
-    {VBAD_DEPTH_STRING, VOX_E_FORMAT, "depth as string"},
-    {VBAD_DEPTH_0, VOX_E_FORMAT, "depth 0"},
-    {VBAD_DEPTH_22, VOX_E_FORMAT, "depth 22"},
-    {VBAD_VERSION_2, VOX_E_FORMAT, "version 2"},
-    {VBAD_NO_HASH, VOX_E_FORMAT, "no hash"},
-    {VBAD_HASH_FORMAT, VOX_E_FORMAT, "hash format"},
-    {VBAD_HASH_VALUE, VOX_E_HASH, "hash value"},
-    {VBAD_EXTRA_VOXEL, VOX_E_FORMAT, "extra voxel, count unchanged"},
-    {VBAD_EXTRA_COUNTED, VOX_E_HASH, "extra voxel, count updated"},
-    {VBAD_OUTSIDE_HIGH, VOX_E_FORMAT, "voxel at x = 2^D"},
-    {VBAD_OUTSIDE_NEG, VOX_E_FORMAT, "voxel at x = -1"},
-    {VBAD_XFORM, VOX_E_FORMAT, "transform"},
-    {VBAD_NO_SIZE, VOX_E_FORMAT, "no root_size"},
+  static const struct { int defect; vox_status want; const char *what; const char *msg; } cases[] = {
+    {VBAD_RENAME_GRID, VOX_E_FORMAT, "no voxels grid", "no grid named 'voxels'"},
+    /* OpenVDB's writer gives a FloatGrid a variable-length delayed-load
+    ** record, which the metadata pre-check refuses before the type check. */
+    {VBAD_FLOAT_GRID, VOX_E_FORMAT, "float grid", "__delayedload"},
+    {VBAD_NO_DEPTH, VOX_E_FORMAT, "no depth", "'depth' missing"},
+    {VBAD_DEPTH_STRING, VOX_E_FORMAT, "depth as string", "'depth' missing or not int32"},
+    {VBAD_DEPTH_0, VOX_E_FORMAT, "depth 0", "depth 0 outside"},
+    {VBAD_DEPTH_22, VOX_E_FORMAT, "depth 22", "depth 22 outside"},
+    {VBAD_VERSION_1, VOX_E_FORMAT, "version 1", "scene version 1 (this build reads 2"},
+    {VBAD_VERSION_3, VOX_E_FORMAT, "version 3", "scene version 3"},
+    {VBAD_NO_GRID_HASH, VOX_E_FORMAT, "no grid hash", "'grid_hash' missing"},
+    {VBAD_NO_HASH, VOX_E_FORMAT, "no hash", "'voxel_hash' missing"},
+    {VBAD_HASH_FORMAT, VOX_E_FORMAT, "hash format", "'voxel_hash' missing or not 16"},
+    {VBAD_HASH_VALUE, VOX_E_HASH, "hash value", "voxel hash mismatch"},
+    {VBAD_EXTRA_VOXEL, VOX_E_FORMAT, "extra voxel, count unchanged", "voxel_count says"},
+    {VBAD_EXTRA_COUNTED, VOX_E_HASH, "extra voxel, count updated", "voxel hash mismatch"},
+    {VBAD_OUTSIDE_HIGH, VOX_E_FORMAT, "voxel at x = 2^D", "outside [0, "},
+    {VBAD_OUTSIDE_NEG, VOX_E_FORMAT, "voxel at x = -1", "outside [0, "},
+    {VBAD_XFORM, VOX_E_FORMAT, "transform", "transform disagrees"},
+    {VBAD_NO_SIZE, VOX_E_FORMAT, "no root_size", "'root_size' missing"},
   };
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
     unlink(bad);
     if (!T_EQ_INT(vbad_rewrite(good, bad, cases[i].defect), 0)) continue;
-    expect_open(bad, cases[i].want, cases[i].what);
+    expect_open_msg(bad, cases[i].want, cases[i].msg, cases[i].what);
   }
   /* Not a VDB file, a truncated one, a missing one. */
   expect_open(MESHES "cube.off", VOX_E_VDB, "not a vdb");
@@ -844,6 +854,39 @@ static void test_reader_errors(void) {
   static unsigned char buf[1 << 16];
   size_t n = f ? fread(buf, 1, sizeof buf, f) : 0;
   if (f) fclose(f);
+  T_CHECK(n > 0 && n < sizeof buf);
+  /* OpenVDB file format versions before 224 are refused before OpenVDB
+  ** reads them (it trusts their sizes too). */
+  for (int k = 0; k < 2 && n >= 12; k++) {
+    unsigned char save[4];
+    memcpy(save, buf + 8, 4);
+    memcpy(buf + 8, k ? "\0\0\0\0" : "\337\0\0\0", 4); /* 223, 0 */
+    FILE *g = fopen(bad, "wb");
+    if (g) fwrite(buf, 1, n, g), fclose(g);
+    memcpy(buf + 8, save, 4);
+    expect_open_msg(bad, VOX_E_FORMAT, k ? "format version 0 (" : "format version 223 (", "old file format");
+  }
+  /* A damaged grid: one bit flipped in its topology (the first byte
+  ** after the transform's 144 bytes), in its leaf buffers (the last byte
+  ** of the file), or in the grid_hash digits, is caught by the grid hash
+  ** before OpenVDB reads the grid. */
+  for (int k = 0; k < 3 && n > 0; k++) {
+    static const char hkey[] = "\11\0\0\0grid_hash\6\0\0\0string\20\0\0\0";
+    static const char xkey[] = "\30\0\0\0UniformScaleTranslateMap";
+    unsigned char *at = k == 0   ? memmem(buf, n, xkey, sizeof xkey - 1)
+                        : k == 1 ? buf + n - 1
+                                 : memmem(buf, n, hkey, sizeof hkey - 1);
+    if (!T_CHECK(at != NULL)) continue;
+    if (k == 0) at += sizeof xkey - 1 + 144;
+    if (k == 2) at += sizeof hkey - 1;
+    const unsigned char save = *at;
+    *at = k == 2 ? (unsigned char)(*at == '0' ? '1' : '0') : (unsigned char)(*at ^ 1);
+    FILE *g = fopen(bad, "wb");
+    if (g) fwrite(buf, 1, n, g), fclose(g);
+    *at = save;
+    static const char *const what[] = {"topology bit flipped", "leaf byte flipped", "grid_hash changed"};
+    expect_open_msg(bad, VOX_E_FORMAT, "the file is damaged", what[k]);
+  }
   for (size_t cut = 0; cut < n; cut += n / 7 + 1) {
     FILE *g = fopen(bad, "wb");
     fwrite(buf, 1, cut, g);
@@ -877,19 +920,20 @@ static void test_reader_errors(void) {
   }
   /* The root's child count, 13 bytes into the topology (after the 144
   ** bytes of the map: buffer count, background, tile count), claims 620
-  ** million children.  OpenVDB reads on past the end of the file without
+  ** million children, and the file is sealed again (a crafted file: its
+  ** grid_hash matches).  OpenVDB reads on past the end of the file without
   ** noticing; the reader's stream throws at the first such read (fuzz_vdb:
   ** 24 GB and the OOM killer for a 12 KB file). */
   {
-    unsigned char *at = memmem(buf, n, "\30\0\0\0UniformScaleTranslateMap", 28);
-    size_t o = at ? (size_t)(at - buf) + 28 + 144 + 9 : 0;
-    if (T_CHECK(at != NULL && o + 4 <= n && buf[o] == 1 && buf[o + 1] == 0)) {
-      unsigned char save[4];
-      memcpy(save, buf + o, 4);
-      memcpy(buf + o, "\1\0\0\x25", 4);
+    static unsigned char cb[sizeof buf];
+    memcpy(cb, buf, n);
+    unsigned char *at = memmem(cb, n, "\30\0\0\0UniformScaleTranslateMap", 28);
+    size_t o = at ? (size_t)(at - cb) + 28 + 144 + 9 : 0;
+    if (T_CHECK(at != NULL && o + 4 <= n && cb[o] == 1 && cb[o + 1] == 0)) {
+      memcpy(cb + o, "\1\0\0\x25", 4);
+      T_EQ_INT(vox_vdb_seal(cb, n, NULL), VOX_OK);
       FILE *g = fopen(bad, "wb");
-      if (g) fwrite(buf, 1, n, g), fclose(g);
-      memcpy(buf + o, save, 4);
+      if (g) fwrite(cb, 1, n, g), fclose(g);
       vox_error e;
       memset(&e, 0, sizeof e);
       T_EQ_INT(open_capped(bad, &e), VOX_E_FORMAT);

@@ -5,14 +5,42 @@
 
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <openvdb/openvdb.h>
+
+#include "vox_vdb.h"
 
 namespace {
 std::string hex(uint64_t h) {
   char b[17];
   std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
   return b;
+}
+
+/* Write grids to path with OpenVDB's own writer, then seal the file (its
+** grid_hash, when the 'voxels' grid has one, hashes the grid as OpenVDB
+** wrote it), so that each crafted file breaks only the rule it is made
+** to. */
+int write_sealed(const char *path, openvdb::GridPtrVec &v) {
+  {
+    openvdb::io::File o(path);
+    o.write(v);
+    o.close();
+  }
+  std::FILE *f = std::fopen(path, "rb");
+  if (!f) return -1;
+  std::vector<unsigned char> b;
+  unsigned char chunk[65536];
+  for (size_t n; (n = std::fread(chunk, 1, sizeof chunk, f)) > 0;)
+    b.insert(b.end(), chunk, chunk + n);
+  std::fclose(f);
+  vox_error e;
+  if (vox_vdb_seal(b.data(), b.size(), &e) != VOX_OK) return 0; /* nothing to seal */
+  f = std::fopen(path, "wb");
+  if (!f) return -1;
+  const int ok = std::fwrite(b.data(), 1, b.size(), f) == b.size();
+  return std::fclose(f) == 0 && ok ? 0 : -1;
 }
 } // namespace
 
@@ -42,7 +70,9 @@ extern "C" int vbad_rewrite(const char *src, const char *dst, int defect) {
     case VBAD_DEPTH_STRING: b->removeMeta("depth"); b->insertMeta("depth", openvdb::StringMetadata("10")); break;
     case VBAD_DEPTH_0: b->insertMeta("depth", openvdb::Int32Metadata(0)); break;
     case VBAD_DEPTH_22: b->insertMeta("depth", openvdb::Int32Metadata(22)); break;
-    case VBAD_VERSION_2: b->insertMeta("octrace_scene_version", openvdb::Int32Metadata(2)); break;
+    case VBAD_VERSION_1: b->insertMeta("octrace_scene_version", openvdb::Int32Metadata(1)); break;
+    case VBAD_VERSION_3: b->insertMeta("octrace_scene_version", openvdb::Int32Metadata(3)); break;
+    case VBAD_NO_GRID_HASH: b->removeMeta("grid_hash"); break;
     case VBAD_NO_HASH: b->removeMeta("voxel_hash"); break;
     case VBAD_HASH_FORMAT: b->insertMeta("voxel_hash", openvdb::StringMetadata("0x12345678")); break;
     case VBAD_HASH_VALUE: {
@@ -67,12 +97,9 @@ extern "C" int vbad_rewrite(const char *src, const char *dst, int defect) {
     case VBAD_NO_SIZE: b->removeMeta("root_size"); break;
     default: return -1;
     }
-    openvdb::io::File o(dst);
     openvdb::GridPtrVec v;
     v.push_back(out);
-    o.write(v);
-    o.close();
-    return 0;
+    return write_sealed(dst, v);
   } catch (...) {
     return -1;
   }
@@ -89,18 +116,16 @@ extern "C" int vbad_write_tile(const char *dst, unsigned d, uint64_t count, uint
     auto xf = openvdb::math::Transform::createLinearTransform(h);
     xf->postTranslate(openvdb::Vec3d(0.5 * h));
     g->setTransform(xf);
-    g->insertMeta("octrace_scene_version", openvdb::Int32Metadata(1));
+    g->insertMeta("octrace_scene_version", openvdb::Int32Metadata(2));
     g->insertMeta("depth", openvdb::Int32Metadata((int32_t)d));
     g->insertMeta("voxel_count", openvdb::Int64Metadata((int64_t)count));
     g->insertMeta("voxel_hash", openvdb::StringMetadata(hex(hash)));
     g->insertMeta("root_origin", openvdb::Vec3DMetadata(openvdb::Vec3d(0.0)));
     g->insertMeta("root_size", openvdb::DoubleMetadata(size));
-    openvdb::io::File o(dst);
+    g->insertMeta("grid_hash", openvdb::StringMetadata(std::string(16, '0')));
     openvdb::GridPtrVec v;
     v.push_back(g);
-    o.write(v);
-    o.close();
-    return 0;
+    return write_sealed(dst, v);
   } catch (...) {
     return -1;
   }

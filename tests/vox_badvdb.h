@@ -18,7 +18,9 @@ enum vbad_defect {
   VBAD_DEPTH_STRING,  /* "depth" stored as a string */
   VBAD_DEPTH_0,       /* depth 0 */
   VBAD_DEPTH_22,      /* depth 22 */
-  VBAD_VERSION_2,     /* octrace_scene_version 2 */
+  VBAD_VERSION_1,     /* octrace_scene_version 1 (before grid_hash) */
+  VBAD_VERSION_3,     /* octrace_scene_version 3 */
+  VBAD_NO_GRID_HASH,  /* metadata "grid_hash" removed */
   VBAD_NO_HASH,       /* metadata "voxel_hash" removed */
   VBAD_HASH_FORMAT,   /* voxel_hash not 16 hex digits */
   VBAD_HASH_VALUE,    /* voxel_hash of another set */
@@ -30,13 +32,15 @@ enum vbad_defect {
   VBAD_NO_SIZE        /* metadata "root_size" removed */
 };
 
-/* Read the scene file src with OpenVDB, apply one defect, write dst.
-** Returns 0 on success. */
+/* Read the scene file src with OpenVDB, apply one defect, write dst with
+** OpenVDB and seal it (vox_vdb_seal: its grid_hash matches the grid
+** written), so that the file breaks only the rule of the defect.  Returns
+** 0 on success. */
 int vbad_rewrite(const char *src, const char *dst, int defect);
 
-/* Write a valid scene of depth d whose voxels are one active tile covering
-** [0, 128)^3 (d >= 7), with the given count and hash.  Returns 0 on
-** success. */
+/* Write a valid (sealed) scene of depth d whose voxels are one active
+** tile covering [0, 128)^3 (d >= 7), with the given count and hash.
+** Returns 0 on success. */
 int vbad_write_tile(const char *dst, unsigned d, uint64_t count, uint64_t hash);
 
 #ifdef __cplusplus

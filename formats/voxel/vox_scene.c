@@ -282,6 +282,10 @@ int vox_scene_contains(const vox_scene *s, uint32_t x, uint32_t y, uint32_t z) {
 /* Files                                                                    */
 /* ------------------------------------------------------------------------ */
 
+/* The oldest OpenVDB file format version a scene may have: 224, as
+** libopenvdb 10 writes (scene_vdb.md section 2). */
+#define VDB_MIN_FILE_VERSION 224
+
 /* Layout of an OpenVDB header (file format 224): magic (8 bytes), format
 ** version (4), library major (4), minor (4), has-grid-offsets flag (1),
 ** then the UUID as 36 ASCII characters. */
@@ -353,7 +357,10 @@ vox_status vox_scene_write(const vox_scene *s, const char *path, vox_error *err)
 ** is reported as such before OpenVDB, which trusts the sizes it reads and
 ** may try to allocate whatever a cut-off field says, sees it.  It walks the
 ** OpenVDB header (section 2 layout above; all integers little-endian):
-**   1. magic, format version (>= 222 for the layout below), library
+**   1. magic, format version (>= VDB_MIN_FILE_VERSION: older layouts
+**      are refused, not left to OpenVDB, which would trust their sizes
+**      as well; fuzz_vdb made it ask for 1.7 GB with an 80-byte file of
+**      version 0), library
 **      version, has-grid-offsets flag, UUID;
 **   2. the file metadata: int32 count, then per entry name and type
 **      strings (uint32 length + bytes) and a uint32-sized value;
@@ -362,7 +369,8 @@ vox_status vox_scene_write(const vox_scene *s, const char *path, vox_error *err)
 **      offsets; with grid offsets the next descriptor starts at the end
 **      offset.
 ** Every length and offset is checked against the file size.  Files written
-** without grid offsets (io::Stream) are only checked up to step 2.
+** without grid offsets (io::Stream) are only checked up to step 2 here;
+** the adapter refuses them (scene_vdb.md section 8, rule 2).
 */
 static vox_status truncated(vox_error *err, const char *what, uint64_t pos,
                             uint64_t size) {
@@ -399,7 +407,9 @@ static vox_status precheck(int fd, vox_error *err) {
     return vox_fail(err, VOX_E_VDB, "not an OpenVDB file (bad magic number)");
   uint32_t version = U32(b + 8);
   int offsets = b[20] != 0;
-  if (version < 222) return VOX_OK;   /* older layouts: leave them to OpenVDB */
+  if (version < VDB_MIN_FILE_VERSION)
+    return vox_fail(err, VOX_E_FORMAT, "OpenVDB file format version %u (a scene needs %u or later)",
+                    (unsigned)version, (unsigned)VDB_MIN_FILE_VERSION);
   pos = VDB_UUID_OFFSET + VDB_UUID_LEN;
   /* 2. */
   NEED(4, "metadata count");

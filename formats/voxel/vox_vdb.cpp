@@ -24,14 +24,24 @@
 ** every metadata table, and the grid's transform type name, just before
 ** OpenVDB reads them, as OpenVDB will read them, and refuses a length that
 ** runs past the grid's block offset (the file's end for the file
-** metadata) or a typed value whose length is not its type's size.  What
-** OpenVDB reads after that (the tree) is left to the throwing stream;
-** sizes inside the tree's compressed blocks are still trusted by OpenVDB.
+** metadata) or a typed value whose length is not its type's size.
+**
+** The tree itself OpenVDB decodes trusting the sizes inside it: a chunk
+** whose stored length disagrees with the buffer OpenVDB made for it is
+** read into that buffer anyway (io::unzipFromStream checks the length
+** after the read, a heap overflow that fuzz_vdb found in the topology).
+** So the grid carries grid_hash, an XXH64 of its bytes, and StreamReader
+** hashes those bytes and compares before OpenVDB reads any of them: a
+** damaged file (truncated, overwritten, bit-flipped) never reaches the
+** decoder.  Only a file crafted with a matching hash still does
+** (scene_vdb.md, section 8, "Trust").
 **
 ** Writing goes to a std::ostringstream through a small io::Archive
 ** subclass, so that the file is written with grid offsets ("seekable", as
-** io::File writes it) but to memory; the C caller then replaces the random
-** UUID of the header and hands the bytes to fmt_afile.
+** io::File writes it) but to memory, then sealed: grid_hash, written as
+** 16 '0's, gets the hash of the grid just written.  The C caller then
+** replaces the random UUID of the header and hands the bytes to
+** fmt_afile.
 */
 #include "vox_vdb.h"
 
@@ -48,6 +58,8 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/io/Archive.h>
 #include <openvdb/io/GridDescriptor.h>
+
+#include <xxhash.h>
 
 #include "fmt.h"
 #include "vox_int.h"
@@ -67,7 +79,20 @@ const uint32_t VDB_COMPRESSION = openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRE
 const double XFORM_TOL = 1e-9;
 
 const char *const GRID_NAME = "voxels";
-const int32_t SCENE_VERSION = 1;
+const int32_t SCENE_VERSION = 2;
+
+/* The metadata key of the grid checksum (scene_vdb.md section 6): XXH64,
+** seed 0, of the grid's bytes from its grid offset to its end offset
+** (header, metadata, transform, topology, leaf buffers), with the 16 hex
+** digits of its own value taken as '0's.  The writer stores 16 '0's, then
+** seals the serialized file (seal_bytes); the reader checks it before
+** OpenVDB reads the grid, whose tree decoder trusts the sizes inside. */
+const char *const GRID_HASH_KEY = "grid_hash";
+
+/* Bytes hashed per read when the reader checks the grid.  Default 1 MiB:
+** large enough that the stream's overhead vanishes, small enough to stay
+** in the cache. */
+const size_t HASH_CHUNK = (size_t)1 << 20;
 
 /* io::Archive writes seekable streams only for files; this exposes the
 ** protected stream writer. */
@@ -83,24 +108,99 @@ struct FormatError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/* A well-formed OpenVDB file that is not a scene of this version
+** (VOX_E_FORMAT, reported without "corrupt"). */
+struct SceneError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::string hex64(uint64_t h) {
+  static const char *d = "0123456789abcdef";
+  std::string s(16, '0');
+  for (int i = 15; i >= 0; i--, h >>= 4) s[(size_t)i] = d[h & 15];
+  return s;
+}
+
+int parse_hex64(const std::string &s, uint64_t *out) {
+  if (s.size() != 16) return 0;
+  uint64_t v = 0;
+  for (char c : s) {
+    int x = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (x < 0) return 0;
+    v = v << 4 | (uint64_t)x;
+  }
+  *out = v;
+  return 1;
+}
+
+/* What StreamReader finds of a grid before OpenVDB reads it. */
+struct GridInfo {
+  uint64_t grid_pos = 0, block_pos = 0, end_pos = 0; /* its offsets */
+  int has_version = 0;             /* octrace_scene_version, an int32 */
+  int32_t version = 0;
+  int64_t hash_at = -1;            /* file offset of grid_hash's 16 digits */
+  std::string hash_hex;            /* their value */
+};
+
 /*
 ** Reads one grid as io::File::readGrid(name) does, on a stream the caller
 ** owns (see the file header):
 **   1. the header, then the stream tagged with the file's format version,
 **      library version and compression, as io::File::open tags its own;
 **   2. the file metadata (checked, read, dropped) and every grid
-**      descriptor; a file written with grid offsets is read descriptor by
-**      descriptor, skipping each grid, one without them grid by grid;
-**   3. the first grid whose name is `name` (a null pointer when none),
-**      read at its offset.  An instance (a grid sharing another grid's
-**      tree) is refused; the pre-check of vox_scene.c rejects such files
-**      already, and no octrace writer makes them.
-** Every grid's header (compression flags, metadata, transform type name)
-** is checked before OpenVDB reads the grid.
+**      descriptor, skipping each grid (a file without grid offsets, which
+**      no octrace writer makes, is refused: its grids cannot be checked
+**      before OpenVDB reads them);
+**   3. the first grid whose name is `name` (a null pointer when none): its
+**      header (compression flags, metadata, transform type name) is
+**      checked, its scene version must be SCENE_VERSION and its bytes must
+**      hash to its grid_hash, and then OpenVDB reads it at its offset.  An
+**      instance (a grid sharing another grid's tree) is refused; the
+**      pre-check of vox_scene.c rejects such files already.
+** locate() does steps 1 and 2 and reads the grid's header only, for the
+** writer's seal.
 */
 class StreamReader : public openvdb::io::Archive {
 public:
   openvdb::GridBase::Ptr read(std::istream &is, const std::string &name) {
+    const openvdb::io::GridDescriptor *gd = open(is, name);
+    if (!gd) return nullptr;
+    /* 3. */
+    GridInfo gi;
+    header(is, *gd, &gi);
+    if (!gi.has_version) throw SceneError("metadata 'octrace_scene_version' missing or not int32");
+    if (gi.version != SCENE_VERSION)
+      throw SceneError("scene version " + std::to_string(gi.version) + " (this build reads " +
+                        std::to_string(SCENE_VERSION) + "; voxelize the scene again)");
+    uint64_t want = 0;
+    if (gi.hash_at < 0 || !parse_hex64(gi.hash_hex, &want))
+      throw SceneError("metadata 'grid_hash' missing or not 16 lowercase hex digits");
+    const uint64_t got = hash_grid(is, gi);
+    if (got != want)
+      throw FormatError("the grid's bytes (" + std::to_string(gi.end_pos - gi.grid_pos) +
+                        " at byte " + std::to_string(gi.grid_pos) + ") hash to " + hex64(got) +
+                        ", not its grid_hash " + gi.hash_hex + ": the file is damaged");
+    openvdb::GridBase::Ptr grid = openvdb::GridBase::createGrid(gd->gridType());
+    gd->seekToGrid(is);
+    readGrid(grid, *gd, is);
+    return grid;
+  }
+
+  /* Steps 1 and 2 and the header of grid `name`: 0 when there is none. */
+  int locate(std::istream &is, const std::string &name, GridInfo *gi) {
+    const openvdb::io::GridDescriptor *gd = open(is, name);
+    if (!gd) return 0;
+    header(is, *gd, gi);
+    return 1;
+  }
+
+private:
+  openvdb::io::StreamMetadata::Ptr meta_;   /* tags the stream while reading */
+  std::vector<openvdb::io::GridDescriptor> grids_;
+  uint64_t size_ = 0;                       /* bytes in the file */
+
+  /* Steps 1 and 2; the descriptor of the first grid named name, or null. */
+  const openvdb::io::GridDescriptor *open(std::istream &is, const std::string &name) {
     /* 1. */
     is.seekg(0, std::ios_base::end);
     size_ = (uint64_t)is.tellg();
@@ -114,38 +214,70 @@ public:
     setDataCompression(is);
     /* 2. */
     const std::streampos meta = is.tellg();
-    check_meta(is, size_, "file metadata");
+    check_meta(is, size_, "file metadata", nullptr);
     is.seekg(meta);
     openvdb::MetaMap().readMeta(is);
+    if (!inputHasGridOffsets()) throw FormatError("grids stored without offsets");
     const int32_t n = readGridCount(is);
     for (int32_t i = 0; i < n; i++) {
-      Entry e;
-      e.grid = e.gd.read(is);
-      if (inputHasGridOffsets()) {
-        e.gd.seekToEnd(is);
-      } else {
-        check_grid(is, size_);
-        readGrid(e.grid, e.gd, is);
-      }
-      entries_.push_back(e);
+      openvdb::io::GridDescriptor gd;
+      gd.read(is);
+      gd.seekToEnd(is);
+      grids_.push_back(gd);
     }
-    /* 3. */
-    const Entry *want = find(name);
-    if (!want) return nullptr;
-    if (want->gd.isInstance())
-      OPENVDB_THROW(openvdb::IoError, "grid " << name << " is an instance of another grid");
-    return load(is, *want);
+    for (const openvdb::io::GridDescriptor &gd : grids_)
+      if (gd.gridName() == name) {
+        if (gd.isInstance())
+          OPENVDB_THROW(openvdb::IoError, "grid " << name << " is an instance of another grid");
+        return &gd;
+      }
+    return nullptr;
+  }
+
+  /* The grid's offsets, and its header checked and searched (check_grid). */
+  void header(std::istream &is, const openvdb::io::GridDescriptor &gd, GridInfo *gi) const {
+    gi->grid_pos = (uint64_t)gd.getGridPos();
+    gi->block_pos = (uint64_t)gd.getBlockPos();
+    gi->end_pos = (uint64_t)gd.getEndPos();
+    if (!(gi->grid_pos <= gi->block_pos && gi->block_pos <= gi->end_pos && gi->end_pos <= size_))
+      throw FormatError("grid offsets " + std::to_string(gi->grid_pos) + ", " +
+                        std::to_string(gi->block_pos) + ", " + std::to_string(gi->end_pos) +
+                        " out of order or past byte " + std::to_string(size_));
+    gd.seekToGrid(is);
+    check_grid(is, gi->block_pos, gi);
+  }
+
+public:
+  /* The grid hash: XXH64 of the bytes [grid_pos, end_pos), the 16 digits
+  ** at hash_at read as '0's. */
+  static uint64_t hash_grid(std::istream &is, const GridInfo &gi) {
+    XXH64_state_t *st = XXH64_createState();
+    if (!st) throw std::bad_alloc();
+    struct Guard {
+      XXH64_state_t *s;
+      ~Guard() { XXH64_freeState(s); }
+    } guard{st};
+    XXH64_reset(st, 0);
+    std::vector<char> buf(HASH_CHUNK);
+    const uint64_t at = (uint64_t)gi.hash_at;
+    is.seekg((std::streamoff)gi.grid_pos);
+    for (uint64_t pos = gi.grid_pos; pos < gi.end_pos;) {
+      if (pos == at) {
+        XXH64_update(st, "0000000000000000", 16);
+        is.seekg(16, std::ios_base::cur);
+        pos += 16;
+        continue;
+      }
+      const uint64_t stop = pos < at ? at : gi.end_pos;
+      const size_t n = stop - pos < buf.size() ? (size_t)(stop - pos) : buf.size();
+      is.read(buf.data(), (std::streamsize)n);
+      XXH64_update(st, buf.data(), n);
+      pos += n;
+    }
+    return XXH64_digest(st);
   }
 
 private:
-  struct Entry {
-    openvdb::io::GridDescriptor gd;
-    openvdb::GridBase::Ptr grid;    /* empty, or read already (no offsets) */
-  };
-  openvdb::io::StreamMetadata::Ptr meta_;   /* tags the stream while reading */
-  std::vector<Entry> entries_;
-  uint64_t size_ = 0;                       /* bytes in the file */
-
   static uint32_t u32(std::istream &is) {
     unsigned char b[4];
     is.read(reinterpret_cast<char *>(b), 4);
@@ -174,8 +306,10 @@ private:
   ** reads it (count; per entry name, type, uint32 length, value): every
   ** length before end, every registered type but string with the length
   ** of its value, every bool 0 or 1 (OpenVDB copies the byte as a bool,
-  ** undefined behaviour for any other value). */
-  static void check_meta(std::istream &is, uint64_t end, const char *what) {
+  ** undefined behaviour for any other value).  With gi, the scene version
+  ** and the grid hash (and where its digits lie) are kept when present
+  ** with their types. */
+  static void check_meta(std::istream &is, uint64_t end, const char *what, GridInfo *gi) {
     need(is, end, 4, what);
     const uint32_t n = u32(is);
     std::string key, type;
@@ -199,35 +333,33 @@ private:
                             std::to_string(b));
         continue;
       }
+      if (gi && key == "octrace_scene_version" && type == "int32") {
+        gi->has_version = 1;
+        gi->version = (int32_t)u32(is);
+        continue;
+      }
+      if (gi && key == GRID_HASH_KEY && type == "string" && len == 16) {
+        gi->hash_at = (int64_t)is.tellg();
+        gi->hash_hex.assign(16, '\0');
+        is.read(&gi->hash_hex[0], 16);
+        continue;
+      }
       is.seekg(len, std::ios_base::cur);
     }
   }
   /* Check the grid header at the stream's position (Archive::readGrid's
   ** order: compression flags, metadata, transform) against end, and go
   ** back. */
-  void check_grid(std::istream &is, uint64_t end) const {
+  void check_grid(std::istream &is, uint64_t end, GridInfo *gi) const {
     const std::streampos start = is.tellg();
     if (fileVersion() >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) {
       need(is, end, 4, "grid compression");
       is.seekg(4, std::ios_base::cur);
     }
-    check_meta(is, end, "grid metadata");
+    check_meta(is, end, "grid metadata", gi);
     if (fileVersion() >= openvdb::OPENVDB_FILE_VERSION_GRID_INSTANCING)
       field(is, end, "grid transform", nullptr);
     is.seekg(start);
-  }
-
-  const Entry *find(const std::string &name) const {
-    for (const Entry &e : entries_)
-      if (e.gd.gridName() == name) return &e;
-    return nullptr;
-  }
-  openvdb::GridBase::Ptr load(std::istream &is, const Entry &e) const {
-    if (!inputHasGridOffsets()) return e.grid;
-    e.gd.seekToGrid(is);
-    check_grid(is, (uint64_t)e.gd.getBlockPos());
-    readGrid(e.grid, e.gd, is);
-    return e.grid;
   }
 };
 
@@ -243,25 +375,6 @@ vox_status fail_exc(vox_error *err, const char *where, const char *msg) {
   return vox_fail(err, VOX_E_VDB, "%s: %s", where, msg);
 }
 
-std::string hex64(uint64_t h) {
-  static const char *d = "0123456789abcdef";
-  std::string s(16, '0');
-  for (int i = 15; i >= 0; i--, h >>= 4) s[(size_t)i] = d[h & 15];
-  return s;
-}
-
-int parse_hex64(const std::string &s, uint64_t *out) {
-  if (s.size() != 16) return 0;
-  uint64_t v = 0;
-  for (char c : s) {
-    int x = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
-    if (x < 0) return 0;
-    v = v << 4 | (uint64_t)x;
-  }
-  *out = v;
-  return 1;
-}
-
 /* Typed metadata lookup: 1 when present with type M. */
 template <class M, class T>
 int get_meta(const openvdb::GridBase &g, const char *key, T *out) {
@@ -273,13 +386,31 @@ int get_meta(const openvdb::GridBase &g, const char *key, T *out) {
 
 openvdb::Vec3d v3(const double *p) { return openvdb::Vec3d(p[0], p[1], p[2]); }
 
+/* Store the grid hash of the serialized file `bytes` in its grid_hash
+** value (scene_vdb.md section 6): find the grid and its offsets as the
+** reader does, hash its bytes, write the 16 digits in place. */
+vox_status seal_bytes(std::string &bytes, vox_error *err) {
+  std::istringstream in(bytes, std::ios_base::in | std::ios_base::binary);
+  in.exceptions(std::ios_base::failbit | std::ios_base::badbit);
+  StreamReader r;
+  GridInfo gi;
+  if (!r.locate(in, GRID_NAME, &gi))
+    return vox_fail(err, VOX_E_FORMAT, "no grid named '%s'", GRID_NAME);
+  if (gi.hash_at < 0)
+    return vox_fail(err, VOX_E_FORMAT, "grid '%s' has no 16-character '%s'", GRID_NAME,
+                    GRID_HASH_KEY);
+  bytes.replace((size_t)gi.hash_at, 16, hex64(StreamReader::hash_grid(in, gi)));
+  return VOX_OK;
+}
+
 /*
 ** Encode:
 **   1. one leaf per brick, bits permuted from Morton order to OpenVDB's
 **      x-major leaf offset (x << 6 | y << 3 | z), leaves added in key order;
 **   2. the transform (uniform scale h = size / N, translation to the centre
-**      of voxel 0) and the metadata of scene_vdb.md section 6;
-**   3. serialize to memory.
+**      of voxel 0) and the metadata of scene_vdb.md section 6, grid_hash
+**      as 16 '0's;
+**   3. serialize to memory and seal (seal_bytes).
 */
 vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
                   vox_error *err) {
@@ -329,6 +460,7 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
   grid->insertMeta("mesh_bbox_max", openvdb::Vec3DMetadata(v3(s->mesh_hi)));
   grid->insertMeta("source", openvdb::StringMetadata(s->source));
   grid->insertMeta("source_file", openvdb::StringMetadata(s->source_file));
+  grid->insertMeta(GRID_HASH_KEY, openvdb::StringMetadata(std::string(16, '0')));
 
   /* 3. */
   std::ostringstream os(std::ios_base::out | std::ios_base::binary);
@@ -339,7 +471,9 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
   grids.push_back(grid);
   a.writeTo(os, grids);
   if (!os) return vox_fail(err, VOX_E_VDB, "serializing the grid");
-  const std::string bytes = os.str();
+  std::string bytes = os.str();
+  vox_status st = seal_bytes(bytes, err);
+  if (st) return st;
   *buf = (unsigned char *)std::malloc(bytes.size() ? bytes.size() : 1);
   if (!*buf) return vox_fail(err, VOX_E_NOMEM, "file buffer");
   std::memcpy(*buf, bytes.data(), bytes.size());
@@ -371,17 +505,14 @@ vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *has
                     base->type().c_str());
 
   /* 2. */
-  int32_t ver = 0, depth = 0;
+  int32_t depth = 0;
   int64_t cnt = 0, tris = 0;
   std::string hs, src, srcf;
   openvdb::Vec3d org, lo(0.0), hi(0.0);
   double size = 0;
   bool solid = false;
-  if (!get_meta<openvdb::Int32Metadata>(*grid, "octrace_scene_version", &ver))
-    return vox_fail(err, VOX_E_FORMAT, "metadata 'octrace_scene_version' missing or not int32");
-  if (ver != SCENE_VERSION)
-    return vox_fail(err, VOX_E_FORMAT, "scene version %d (this build reads %d)", (int)ver,
-                    (int)SCENE_VERSION);
+  /* The scene version and the tree hash were checked before the tree was
+  ** read (StreamReader::read). */
   if (!get_meta<openvdb::Int32Metadata>(*grid, "depth", &depth))
     return vox_fail(err, VOX_E_FORMAT, "metadata 'depth' missing or not int32");
   if (depth < 1 || depth > VOX_MAX_DEPTH)
@@ -524,6 +655,24 @@ extern "C" vox_status vox_vdb_encode(const vox_scene *s, unsigned char **buf,
   }
 }
 
+extern "C" vox_status vox_vdb_seal(unsigned char *buf, size_t len, vox_error *err) {
+  try {
+    init_once();
+    std::string bytes(reinterpret_cast<const char *>(buf), len);
+    vox_status st = seal_bytes(bytes, err);
+    if (!st) std::memcpy(buf, bytes.data(), len);
+    return st;
+  } catch (const std::bad_alloc &) {
+    return vox_fail(err, VOX_E_NOMEM, "sealing the file");
+  } catch (const FormatError &e) {
+    return vox_fail(err, VOX_E_FORMAT, "corrupt OpenVDB file: %s", e.what());
+  } catch (const std::exception &e) {
+    return fail_exc(err, "sealing", e.what());
+  } catch (...) {
+    return fail_exc(err, "sealing", "unknown exception");
+  }
+}
+
 extern "C" vox_status vox_vdb_decode(const char *path, vox_scene *s, uint64_t *count,
                                      uint64_t *hash, vox_error *err) {
   try {
@@ -538,6 +687,9 @@ extern "C" vox_status vox_vdb_decode(const char *path, vox_scene *s, uint64_t *c
   } catch (const FormatError &e) {
     vox_bset_clear(&s->set);
     return vox_fail(err, VOX_E_FORMAT, "corrupt OpenVDB file: %s", e.what());
+  } catch (const SceneError &e) {
+    vox_bset_clear(&s->set);
+    return vox_fail(err, VOX_E_FORMAT, "%s", e.what());
   } catch (const std::exception &e) {
     vox_bset_clear(&s->set);
     return fail_exc(err, "reading", e.what());

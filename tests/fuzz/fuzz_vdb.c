@@ -7,11 +7,18 @@
 ** grid reader inside the adapter (vox_vdb.cpp), our metadata, bounds and
 ** transform checks, and the recomputed voxel count and hash.  The seed
 ** corpus (corpus/vdb) holds small scenes written by build/bin/voxelize
-** and damaged copies of them.
+** (scene version 2), damaged copies of them, and older inputs of version
+** 1, which the reader now refuses after its header checks.
 **
 ** OpenVDB trusts the sizes stored inside a grid; a corrupt one can make it
-** ask for a huge buffer.  Run the fuzzer with -rss_limit_mb=2048
-** -malloc_limit_mb=1024 so that such a request is reported at once.
+** ask for a huge buffer, or read a chunk past the end of its buffer.
+** Since version 2 the grid's hash (grid_hash) is checked before OpenVDB
+** reads the grid, so a mutated grid stops there; what the fuzzer reaches
+** is the container and metadata checks before it, and the hash check.
+** Reaching OpenVDB's decoder takes a file sealed with a matching hash
+** (scene_vdb.md section 8, "Trust"; test_vox seals one on purpose).  Run
+** the fuzzer with -rss_limit_mb=2048 -malloc_limit_mb=1024 so that a huge
+** request is reported at once.
 **
 ** One leak is OpenVDB's and is suppressed by tests/lsan_openvdb.c, linked
 ** into both executables (RootNode::readTopology loses a child node when
