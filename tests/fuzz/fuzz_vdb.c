@@ -7,8 +7,10 @@
 ** grid reader inside the adapter (vox_vdb.cpp), our metadata, bounds and
 ** transform checks, and the recomputed voxel count and hash.  The seed
 ** corpus (corpus/vdb) holds small scenes written by build/bin/voxelize
-** (scene version 2), damaged copies of them, and older inputs of version
-** 1, which the reader now refuses after its header checks.
+** (scene version 2), damaged copies of them (v2-*: truncated, a bit
+** flipped, and metadata edits sealed again so that they reach the checks
+** after the read), and older inputs of version 1, which the reader now
+** refuses after its header checks.
 **
 ** OpenVDB trusts the sizes stored inside a grid; a corrupt one can make it
 ** ask for a huge buffer, or read a chunk past the end of its buffer.
