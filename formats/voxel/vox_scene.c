@@ -360,8 +360,7 @@ vox_status vox_scene_write(const vox_scene *s, const char *path, vox_error *err)
 **   1. magic, format version (>= VDB_MIN_FILE_VERSION: older layouts
 **      are refused, not left to OpenVDB, which would trust their sizes
 **      as well; fuzz_vdb made it ask for 1.7 GB with an 80-byte file of
-**      version 0), library
-**      version, has-grid-offsets flag, UUID;
+**      version 0), library version, has-grid-offsets flag, UUID;
 **   2. the file metadata: int32 count, then per entry name and type
 **      strings (uint32 length + bytes) and a uint32-sized value;
 **   3. int32 grid count, then per grid its descriptor: unique name, type
@@ -408,7 +407,8 @@ static vox_status precheck(int fd, vox_error *err) {
   uint32_t version = U32(b + 8);
   int offsets = b[20] != 0;
   if (version < VDB_MIN_FILE_VERSION)
-    return vox_fail(err, VOX_E_FORMAT, "OpenVDB file format version %u (a scene needs %u or later)",
+    return vox_fail(err, VOX_E_FORMAT,
+                    "OpenVDB file format version %u (a scene needs %u or later)",
                     (unsigned)version, (unsigned)VDB_MIN_FILE_VERSION);
   pos = VDB_UUID_OFFSET + VDB_UUID_LEN;
   /* 2. */
