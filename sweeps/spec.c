@@ -857,7 +857,10 @@ static sw_status read_override(rd *r, const yaml_node_t *kn, const char *key,
                     TXT_Q(q, key), override_keys[k], TXT_Q(qv, v));
       }
       override_norm(k, v, norm[k], sizeof norm[k]);
-      snprintf(pair, sizeof pair, "%u-%u:%s=%s", *lo, *hi, override_keys[k], norm[k]);
+      /* The precision bounds the value for the compiler too (norm[k] holds
+      ** at most OVERRIDE_VALUE_MAX characters). */
+      snprintf(pair, sizeof pair, "%u-%u:%s=%.*s", *lo, *hi, override_keys[k],
+               OVERRIDE_VALUE_MAX, norm[k]);
       if ((cst = try_apply(pair, &d)) != CS_OK && cst != CS_E_GEOMETRY)
         return perr(r, txt_node_line(cst == CS_E_KEY ? okn[k] : ovn[k]), from_cs(cst),
                     "levels: %s", d.msg);
