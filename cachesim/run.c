@@ -36,6 +36,9 @@
 **       curve     LRU, fully associative, and the stream's stack distances
 **                 are computed anyway (for the 3C split): misses read off
 **                 the histogram.
+**     A level of one way counts as LRU under any policy (lru_equivalent:
+**     one victim, and every policy puts a missing line in), for `curve`
+**     and for the all-associativity pass below.
 **
 **     Two or more set-associative LRU levels on one stream share one
 **     all-associativity pass instead (group_aa; reported as `simulated`).
@@ -148,8 +151,9 @@ typedef struct consumer {
   cs_level_cfg cfg;              /* the level's settings (scaled if sampled) */
   double rate;                   /* sampling rate of its stream, 1 if exact */
   cs_cache *cache;               /* when simulated */
-  int aa_candidate;              /* LRU that the stream's all-associativity
-                                    pass could answer (group_aa) */
+  int aa_candidate;              /* LRU (or lru_equivalent) that the
+                                    stream's all-associativity pass could
+                                    answer (group_aa) */
   int aa;                        /* answered by it */
   size_t explain;                /* its line in the run's explain list */
 } consumer;
@@ -371,6 +375,17 @@ static cs_status add_consumer(runner *R, size_t ci, int level, int how, long si,
   return CS_OK;
 }
 
+/* Whether a cache of `ways` ways under policy ops misses exactly where an
+** LRU cache of the same geometry does, so that LRU's one-pass shortcuts
+** (the stack-distance curve, the all-associativity pass) may answer it:
+** LRU itself, and any policy at one way.  A set of one way has one
+** victim, and the engine always puts a missing line in its set (no policy
+** here bypasses), so after every access the way holds the line just read,
+** whatever the policy's state says. */
+static int lru_equivalent(const cs_policy_ops *ops, uint64_t ways) {
+  return (ops->flags & CS_POL_LRU_STACK) || ways == 1;
+}
+
 /* Decide level `level` (or the unified cache, level -1) of config ci.
 **   1. no reads: empty.  2. bypass.  3. infinite.
 **   4. fits (see the essay), when analytic decisions are on.
@@ -446,14 +461,14 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   if (R->opts->three_c) s->need_sd = 1;
   else if (!footer_distinct || sampled) s->need_distinct = 1;
   int how = CS_HOW_SIMULATED;
-  if (R->opts->analytic && R->opts->three_c && sets == 1 &&            /* 5 */
-      (ops->flags & CS_POL_LRU_STACK))
+  const int lru_like = lru_equivalent(ops, l->lines / sets);
+  if (R->opts->analytic && R->opts->three_c && sets == 1 && lru_like) /* 5 */
     how = CS_HOW_CURVE;
   d->how = sampled ? CS_HOW_SAMPLED : how;                            /* 6 */
   d->consumer = (long)R->ncons;
   cs_status st = add_consumer(R, ci, level, how, d->stream, l, rate);
   if (!st && !sampled && how == CS_HOW_SIMULATED && R->opts->analytic &&
-      (ops->flags & CS_POL_LRU_STACK) && l->index == CS_INDEX_LOW && is_pow2(sets) &&
+      lru_like && l->index == CS_INDEX_LOW && is_pow2(sets) &&
       __builtin_ctzll(sets) <= CS_AA_MAX_LOG2 && l->lines / sets <= CS_AA_MAX_WAYS) {
     R->cons[d->consumer].aa_candidate = 1;
     R->streams[d->stream].aa_users++;
@@ -473,8 +488,9 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   const consumer *c = &R->cons[d->consumer];
   uint64_t cs_sets = cs_level_sets(&c->cfg);
   if (how == CS_HOW_CURVE)
-    return push_explain(run, ci, level, d->how, "%s: fully associative LRU, read off the "
-                        "stack-distance histogram computed for the 3C split%s", lv,
+    return push_explain(run, ci, level, d->how, "%s: fully associative %s%s, read off the "
+                        "stack-distance histogram computed for the 3C split%s", lv, ops->name,
+                        (ops->flags & CS_POL_LRU_STACK) ? "" : " (one way: the same misses as LRU)",
                         sampled ? ", on a spatial sample" : "");
   if (sampled)
     return push_explain(run, ci, level, d->how, "%s: sampled at rate %g (footprint >= %" PRIu64
@@ -486,8 +502,11 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
 }
 
 /* After planning: where a stream has CS_AA_MIN_GROUP or more LRU
-** candidates, give it one all-associativity pass sized for all of them and
-** let them read their misses off it instead of replaying a cache each. */
+** candidates (lru_equivalent), give it one all-associativity pass sized for
+** all of them and let them read their misses off it instead of replaying a
+** cache each.  Then a stream builds next-use tables only if a cache that
+** is still replayed needs them (an OPT level of one way may have gone to
+** the pass). */
 static cs_status group_aa(runner *R) {
   for (size_t i = 0; i < R->ncons; i++) {
     consumer *c = &R->cons[i];
@@ -506,9 +525,17 @@ static cs_status group_aa(runner *R) {
     cs_explain *e = &R->run->explain[c->explain];
     char lv[16];
     snprintf(lv, sizeof lv, c->level < 0 ? "unified" : "depth %d", c->level);
-    snprintf(e->why, sizeof e->why, "%s: LRU, %" PRIu64 " sets x %u ways, read off the "
-             "all-associativity pass shared by %u LRU levels of this stream", lv, sets, w,
-             s->aa_users);
+    const cs_policy_ops *ops = c->cfg.policy ? c->cfg.policy : cs_policy_at(0);
+    const int lru = (ops->flags & CS_POL_LRU_STACK) != 0;
+    snprintf(e->why, sizeof e->why, "%s: %s%s, %" PRIu64 " sets x %u ways, read off the "
+             "all-associativity pass shared by %u levels of this stream", lv, ops->name,
+             lru ? "" : " (one way: the same misses as LRU)", sets, w, s->aa_users);
+  }
+  for (size_t i = 0; i < R->nstreams; i++) R->streams[i].need_next = 0;
+  for (size_t i = 0; i < R->ncons; i++) {
+    const consumer *c = &R->cons[i];
+    if (c->how == CS_HOW_SIMULATED && c->cfg.policy && (c->cfg.policy->flags & CS_POL_NEXT_USE))
+      R->streams[c->stream].need_next = 1;
   }
   return CS_OK;
 }

@@ -269,9 +269,11 @@ static unsigned long check_run(const char *what, const cs_run *run, const cs_con
             ok &= field_ok(what, c->name, unit, level, "how", CS_HOW_INFINITE, how);
           else if (!analytic)
             ok &= field_ok(what, c->name, unit, level, "how", CS_HOW_SIMULATED, how);
-          else if (how == CS_HOW_CURVE)     /* fully associative, or 2^k sets, index low */
-            ok &= field_ok(what, c->name, unit, level, "curve only for LRU", 1,
-                           !strcmp(cs_policy_name(l->policy), "lru") &&
+          else if (how == CS_HOW_CURVE)     /* fully associative, or 2^k sets, index low;
+                                               LRU, or any policy at one way */
+            ok &= field_ok(what, c->name, unit, level, "curve only for LRU or one way", 1,
+                           (!strcmp(cs_policy_name(l->policy), "lru") ||
+                            l->lines == cs_level_sets(l)) &&
                            (cs_level_sets(l) == 1 ||
                             (l->index == CS_INDEX_LOW && is_pow2(cs_level_sets(l)))));
           else if (how != CS_HOW_FITS)
