@@ -168,6 +168,9 @@ typedef struct cs_cache {
 #define CS_POL_LRU_STACK 4u       /* behaves exactly as LRU (curves apply) */
 #define CS_POL_SET_PER_WAY 8u     /* set_state is per way: ways * set_state bytes */
 #define CS_POL_POW2_WAYS 16u      /* needs a power-of-two number of ways */
+#define CS_POL_LRU_AT_2 32u       /* at two ways it is exactly LRU (the
+                                    runner then treats it as LRU: run.c,
+                                    lru_equivalent) */
 
 struct cs_policy_ops {
   const char *name;              /* lower case, as written in configs */

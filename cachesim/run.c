@@ -37,8 +37,9 @@
 **                 are computed anyway (for the 3C split): misses read off
 **                 the histogram.
 **     A level of one way counts as LRU under any policy (lru_equivalent:
-**     one victim, and every policy puts a missing line in), for `curve`
-**     and for the all-associativity pass below.
+**     one victim, and every policy puts a missing line in), and so does
+**     one of two ways under tree or bit pseudo-LRU, for `curve` and for
+**     the all-associativity pass below.
 **
 **     Two or more set-associative LRU levels on one stream share one
 **     all-associativity pass instead (group_aa; reported as `simulated`).
@@ -378,12 +379,14 @@ static cs_status add_consumer(runner *R, size_t ci, int level, int how, long si,
 /* Whether a cache of `ways` ways under policy ops misses exactly where an
 ** LRU cache of the same geometry does, so that LRU's one-pass shortcuts
 ** (the stack-distance curve, the all-associativity pass) may answer it:
-** LRU itself, and any policy at one way.  A set of one way has one
-** victim, and the engine always puts a missing line in its set (no policy
-** here bypasses), so after every access the way holds the line just read,
-** whatever the policy's state says. */
+** LRU itself; any policy at one way, because a set of one way has one
+** victim and the engine always puts a missing line in its set (no policy
+** here bypasses), so after every access the way holds the line just read
+** whatever the policy's state says; and at two ways the policies whose
+** ops say so (CS_POL_LRU_AT_2: tree and bit pseudo-LRU). */
 static int lru_equivalent(const cs_policy_ops *ops, uint64_t ways) {
-  return (ops->flags & CS_POL_LRU_STACK) || ways == 1;
+  return (ops->flags & CS_POL_LRU_STACK) || ways == 1 ||
+         (ways == 2 && (ops->flags & CS_POL_LRU_AT_2));
 }
 
 /* Decide level `level` (or the unified cache, level -1) of config ci.
@@ -490,7 +493,9 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   if (how == CS_HOW_CURVE)
     return push_explain(run, ci, level, d->how, "%s: fully associative %s%s, read off the "
                         "stack-distance histogram computed for the 3C split%s", lv, ops->name,
-                        (ops->flags & CS_POL_LRU_STACK) ? "" : " (one way: the same misses as LRU)",
+                        (ops->flags & CS_POL_LRU_STACK) ? ""
+                        : l->lines == 1 ? " (one way: the same misses as LRU)"
+                                        : " (two ways: the same misses as LRU)",
                         sampled ? ", on a spatial sample" : "");
   if (sampled)
     return push_explain(run, ci, level, d->how, "%s: sampled at rate %g (footprint >= %" PRIu64
@@ -529,7 +534,8 @@ static cs_status group_aa(runner *R) {
     const int lru = (ops->flags & CS_POL_LRU_STACK) != 0;
     snprintf(e->why, sizeof e->why, "%s: %s%s, %" PRIu64 " sets x %u ways, read off the "
              "all-associativity pass shared by %u levels of this stream", lv, ops->name,
-             lru ? "" : " (one way: the same misses as LRU)", sets, w, s->aa_users);
+             lru ? "" : w == 1 ? " (one way: the same misses as LRU)"
+             : " (two ways: the same misses as LRU)", sets, w, s->aa_users);
   }
   for (size_t i = 0; i < R->nstreams; i++) R->streams[i].need_next = 0;
   for (size_t i = 0; i < R->ncons; i++) {

@@ -138,6 +138,16 @@ static mtrace *gen_repeats(unsigned D, unsigned units, size_t rays) {
 
 static int is_pow2(uint64_t x) { return x && !(x & (x - 1)); }
 
+/* Whether level l misses exactly where LRU does: LRU, any policy at one
+** way, tree or bit pseudo-LRU at two (the levels cachesim may answer with
+** LRU's curve or all-associativity pass). */
+static int lru_equal(const cs_level_cfg *l) {
+  const char *p = cs_policy_name(l->policy);
+  uint64_t ways = l->lines / cs_level_sets(l);
+  return !strcmp(p, "lru") || ways == 1 ||
+         (ways == 2 && (!strcmp(p, "plru") || !strcmp(p, "bitplru")));
+}
+
 static unsigned nlevels(const cs_config *c, unsigned depth) { return c->unified ? 1 : depth; }
 
 /* The reference rows of every config: ref[ci] has units * nlevels entries. */
@@ -269,11 +279,9 @@ static unsigned long check_run(const char *what, const cs_run *run, const cs_con
             ok &= field_ok(what, c->name, unit, level, "how", CS_HOW_INFINITE, how);
           else if (!analytic)
             ok &= field_ok(what, c->name, unit, level, "how", CS_HOW_SIMULATED, how);
-          else if (how == CS_HOW_CURVE)     /* fully associative, or 2^k sets, index low;
-                                               LRU, or any policy at one way */
-            ok &= field_ok(what, c->name, unit, level, "curve only for LRU or one way", 1,
-                           (!strcmp(cs_policy_name(l->policy), "lru") ||
-                            l->lines == cs_level_sets(l)) &&
+          else if (how == CS_HOW_CURVE)     /* fully associative, or 2^k sets, index low */
+            ok &= field_ok(what, c->name, unit, level, "curve only for LRU or its equals", 1,
+                           lru_equal(l) &&
                            (cs_level_sets(l) == 1 ||
                             (l->index == CS_INDEX_LOW && is_pow2(cs_level_sets(l)))));
           else if (how != CS_HOW_FITS)
@@ -372,8 +380,9 @@ typedef struct geo {
 
 /* The geometries: direct mapped to fully associative, 1 to 64 sets, set
 ** counts that are not powers of two (xor), more ways than the engine scans
-** linearly (64, 512, 4096), and caches that hold a depth's whole footprint
-** or every possible line of the shallow depths. */
+** linearly (64, 512, 4096), caches that hold a depth's whole footprint
+** or every possible line of the shallow depths, and the one- and two-way
+** caches that cachesim answers as LRU under some policies (lru_equal). */
 static const geo geos[] = {
   {1, 1, 1, CS_INDEX_LOW},      {1, 0, 8, CS_INDEX_LOW},     {2, 1, 1, CS_INDEX_LOW},
   {2, 2, 1, CS_INDEX_XOR},      {4, 2, 8, CS_INDEX_LOW},     {8, 0, 1, CS_INDEX_LOW},
@@ -385,7 +394,7 @@ static const geo geos[] = {
   {128, 64, 1, CS_INDEX_LOW},   {33, 0, 1, CS_INDEX_LOW},    {512, 0, 1, CS_INDEX_LOW},
   {4096, 0, 1, CS_INDEX_LOW},   {4096, 0, 8, CS_INDEX_XOR},  {4096, 64, 1, CS_INDEX_LOW},
   {2048, 32, 8, CS_INDEX_LOW},  {40, 5, 1, CS_INDEX_XOR},    {48, 6, 8, CS_INDEX_LOW},
-  {56, 7, 1, CS_INDEX_LOW},
+  {56, 7, 1, CS_INDEX_LOW},     {2, 0, 1, CS_INDEX_LOW},
 };
 #define NGEOS (sizeof geos / sizeof geos[0])
 

@@ -6,6 +6,8 @@
 ** that would make every bit of the set one, all the others are cleared
 ** first, so the set always has a zero bit.  The victim is the lowest way
 ** whose bit is zero.  O(1) for a hit, O(ways) for a victim or a clear.
+** At two ways the only set bit after an access is the accessed way's, so
+** the victim is LRU's (CS_POL_LRU_AT_2).
 */
 #include "cs_internal.h"
 
@@ -43,5 +45,5 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 
 const cs_policy_ops cs_policy_bitplru = {
   "bitplru", "bit pseudo-LRU: evict the lowest way whose MRU bit is clear",
-  CS_POL_FILLS_FIRST, 1, sizeof(uint64_t), 0, NULL, pol_run, pol_access,
+  CS_POL_FILLS_FIRST | CS_POL_LRU_AT_2, 1, sizeof(uint64_t), 0, NULL, pol_run, pol_access,
 };

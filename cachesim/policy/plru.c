@@ -8,7 +8,8 @@
 ** 1 the right.  A hit or fill walks from the leaf to the root and points
 ** every bit away from the path; the victim is found by following the bits
 ** from the root.  O(log ways).  Needs a power-of-two number of ways
-** (cs_cache_create rejects others).
+** (cs_cache_create rejects others).  At two ways the one bit points away
+** from the way used last, so the victim is LRU's (CS_POL_LRU_AT_2).
 */
 #include "cs_internal.h"
 
@@ -40,5 +41,6 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 ** policies flagged CS_POL_SET_PER_WAY. */
 const cs_policy_ops cs_policy_plru = {
   "plru", "tree pseudo-LRU: follow one bit per tree node to the older half",
-  CS_POL_FILLS_FIRST | CS_POL_SET_PER_WAY | CS_POL_POW2_WAYS, 0, 1, 0, NULL, pol_run, pol_access,
+  CS_POL_FILLS_FIRST | CS_POL_SET_PER_WAY | CS_POL_POW2_WAYS | CS_POL_LRU_AT_2, 0, 1, 0, NULL,
+  pol_run, pol_access,
 };
