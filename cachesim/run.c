@@ -43,6 +43,9 @@
 **
 **     Two or more set-associative LRU levels on one stream share one
 **     all-associativity pass instead (group_aa; reported as `simulated`).
+**     And a level whose cache an earlier config already has on the same
+**     stream shares that consumer (twins, at plan_level): a sweep that
+**     varies one depth simulates each other depth's cache once.
 **     With --sample, a stream of a level whose footprint is large keeps
 **     only the lines whose hash is under the rate, and its caches are
 **     scaled to it (SHARDS), with 4 disjoint replicates for the error.
@@ -206,6 +209,9 @@ typedef struct runner {
                                     reads of depths no stream wants */
   consumer *cons;
   size_t ncons;
+  cs_map *twins;                 /* cache_key -> the consumer planned first
+                                    for that cache on that stream (plan_level
+                                    step 6), when analytic decisions are on */
   decision *dec;                 /* [config * depth + level]; unified: level 0 */
   job *jobs;                     /* [nstreams + ncons] */
   size_t njobs;
@@ -389,11 +395,47 @@ static int lru_equivalent(const cs_policy_ops *ops, uint64_t ways) {
          (ways == 2 && (ops->flags & CS_POL_LRU_AT_2));
 }
 
+/* Twins.  Two (config, level) pairs that put the same cache on the same
+** stream have the same outcome: the later one shares the consumer of the
+** earlier one (a sweep that varies one depth repeats the caches of every
+** other depth in each of its configs).  The same cache is the same kind,
+** lines, sets, policy, line size, index and seed; the size account's bits
+** change only bytes, which each row works out from its own config.  The
+** key hashes those with the stream; a key found with another cache behind
+** it (a hash collision) just gets no twin. */
+static int same_cache(const cs_level_cfg *a, const cs_level_cfg *b) {
+  const cs_policy_ops *pa = a->policy ? a->policy : cs_policy_at(0);
+  const cs_policy_ops *pb = b->policy ? b->policy : cs_policy_at(0);
+  return a->kind == b->kind && a->lines == b->lines && cs_level_sets(a) == cs_level_sets(b) &&
+         pa == pb && a->line_nodes == b->line_nodes && a->index == b->index && a->seed == b->seed;
+}
+static uint64_t mix64(uint64_t h, uint64_t v) {
+  h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+  h ^= h >> 31;
+  h *= 0xbf58476d1ce4e5b9ull;
+  return h ^ h >> 29;
+}
+static uint64_t cache_key(long stream_index, const cs_level_cfg *l) {
+  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  uint64_t pi = 0;
+  while (cs_policy_at(pi) && cs_policy_at(pi) != ops) pi++;
+  uint64_t h = mix64(0, (uint64_t)stream_index);
+  h = mix64(h, (uint64_t)l->kind);
+  h = mix64(h, l->lines);
+  h = mix64(h, cs_level_sets(l));
+  h = mix64(h, pi);
+  h = mix64(h, (uint64_t)l->line_nodes << 8 | (uint64_t)l->index);
+  h = mix64(h, l->seed);
+  return h == CS_NO_LINE ? h - 1 : h;
+}
+
 /* Decide level `level` (or the unified cache, level -1) of config ci.
 **   1. no reads: empty.  2. bypass.  3. infinite.
 **   4. fits (see the essay), when analytic decisions are on.
 **   5. curve, when the stream's stack distances are computed anyway.
-**   6. otherwise simulate. */
+**   6. otherwise simulate, unless (analytic decisions on, no sampling)
+**      an earlier config has the same cache on the same stream: then share
+**      its consumer (twins, above). */
 static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   const cs_config *cf = &R->configs[ci];
   const cs_level_cfg *l = level < 0 ? &cf->unified_cfg : cs_config_level(cf, (unsigned)level);
@@ -468,6 +510,19 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   if (R->opts->analytic && R->opts->three_c && sets == 1 && lru_like) /* 5 */
     how = CS_HOW_CURVE;
   d->how = sampled ? CS_HOW_SAMPLED : how;                            /* 6 */
+  if (R->opts->analytic && !sampled) {
+    if (!R->twins && !(R->twins = cs_map_create(256))) return CS_E_NOMEM;
+    int fresh = 0;
+    uint64_t *slot = cs_map_upsert(R->twins, cache_key(d->stream, l), R->ncons, &fresh);
+    if (!slot) return CS_E_NOMEM;
+    const consumer *t = fresh ? NULL : &R->cons[*slot];
+    if (t && t->stream == (size_t)d->stream && same_cache(&t->cfg, l)) {
+      d->consumer = (long)*slot;              /* same stream: same level */
+      return push_explain(run, ci, level, d->how, "%s: the same cache as config '%s' has "
+                          "here, on the same reads: simulated once for both", lv,
+                          R->configs[t->config].name);
+    }
+  }
   d->consumer = (long)R->ncons;
   cs_status st = add_consumer(R, ci, level, how, d->stream, l, rate);
   if (!st && !sampled && how == CS_HOW_SIMULATED && R->opts->analytic &&
@@ -1418,6 +1473,7 @@ static void runner_free(runner *R) {
   free(R->streams);
   for (size_t i = 0; i < R->ncons; i++) cs_cache_free(R->cons[i].cache);
   free(R->cons);
+  cs_map_free(R->twins);
   free(R->dec);
   free(R->jobs);
   free(R->last);

@@ -878,6 +878,97 @@ static void test_kinds_presets(void) {
   mt_free(m);
 }
 
+/* Twins: a (config, level) whose cache an earlier config has on the same
+** stream shares that simulation (run.c, plan_level step 6).  The rows
+** must still be each config's own (checked against the reference, and the
+** size account, which twins may differ in), only caches that are the same
+** in every setting that changes the misses may be shared, and --explain
+** must say which levels were. */
+static void test_twins(void) {
+  mtrace *m = gen_octree_g(7, 3, 300, t_rand64);
+  char path[300];
+  if (mt_write(m, "twins", "test_cachesim", 1000, path, sizeof path)) { mt_free(m); return; }
+  enum { A, B, C, D, E, F, G, N };
+  cs_config cf[N];
+  static const char *const names[N] = {"a", "b", "c", "d", "e", "f", "g"};
+  for (int i = 0; i < N; i++) {
+    cs_config_init(&cf[i], names[i]);
+    cs_level_default(&cf[i].deflt);
+    cf[i].deflt.lines = 64;
+    cf[i].deflt.ways = 4;
+    cf[i].deflt.policy = cs_policy_find("srrip");
+    cs_level_default(&cf[i].level[3]);
+    cf[i].level[3].lines = 32;
+    cf[i].level[3].ways = 2;
+    cf[i].level[3].policy = cs_policy_find("opt");
+    cs_level_default(&cf[i].level[4]);
+    cf[i].level[4].lines = 32;
+    cf[i].level[4].ways = 4;
+    cf[i].level[4].policy = cs_policy_find("random");
+    cf[i].level[4].seed = 3;
+  }
+  cf[B].level[5] = cf[B].deflt;                  /* b: depth 5 differs */
+  cf[B].level[5].lines = 16;
+  cf[C].level[4].seed = 4;                       /* c: another random seed */
+  cf[D].deflt.tag_bits = 20;                     /* d: only the size account */
+  cf[D].level[3].tag_bits = 20;
+  cf[D].level[4].tag_bits = 20;
+  cf[E].level[3].index = CS_INDEX_XOR;           /* e: another index at 3 */
+  cf[F].level[4].line_nodes = 8;                 /* f: 8-node lines at 4 */
+  cf[F].level[4].data_bits = 128;
+  cf[G].unified = 1;                             /* g: unified */
+  cf[G].unified_cfg = cf[G].deflt;
+  cs_diag d;
+  for (int i = 0; i < N; i++)
+    if (!T_EQ_INT(cs_config_check(&cf[i], m->depth, &d), CS_OK)) fprintf(stderr, "  %s\n", d.msg);
+  ref_counts **ref = ref_all(m, cf, N);
+  cs_run *run = run_checked("twins", path, cf, N, m, ref, 1, 2, 1, 1);
+  if (run) {
+    /* twin[i][lv]: the config whose cache config i shares at depth lv, or
+    ** -1 when it must have its own. */
+    int twin[N][8];
+    for (int i = 0; i < N; i++)
+      for (int lv = 0; lv < 8; lv++) twin[i][lv] = i == A ? -1 : A;
+    for (int lv = 0; lv < 8; lv++) twin[G][lv] = -1;
+    twin[B][5] = -1;
+    twin[C][4] = -1;
+    twin[E][3] = -1;
+    twin[F][4] = -1;
+    unsigned shared = 0, own = 0;
+    for (size_t k = 0; k < cs_run_explain_count(run); k++) {
+      const cs_explain *e = cs_run_explain(run, k);
+      if (e->level < 0 || e->level >= (int)m->depth || e->config >= N) continue;
+      const char *said = strstr(e->why, "the same cache as config '");
+      int want = twin[e->config][e->level];
+      if (e->how != CS_HOW_SIMULATED && e->how != CS_HOW_CURVE) continue; /* decided */
+      if (want < 0) {
+        own++;
+        if (!T_CHECK(said == NULL)) fprintf(stderr, "  config %zu depth %d: %s\n", e->config, e->level, e->why);
+      } else {
+        char expect[64];
+        snprintf(expect, sizeof expect, "the same cache as config '%s'", names[want]);
+        shared++;
+        if (!T_CHECK(said && !strncmp(said, expect, strlen(expect))))
+          fprintf(stderr, "  config %zu depth %d: %s\n", e->config, e->level, e->why);
+      }
+    }
+    /* depths 3..6 are simulated (0..2 fit); 4 levels of b..f minus the 4
+    ** that differ */
+    if (!T_CHECK(shared >= 16)) fprintf(stderr, "  shared %u own %u\n", shared, own);
+    T_CHECK(own >= 8);
+  }
+  cs_run_free(run);
+  /* Without analytic decisions nothing is shared, and the rows agree. */
+  run = run_checked("twins (analytic off)", path, cf, N, m, ref, 0, 1, 1, 1);
+  if (run)
+    for (size_t k = 0; k < cs_run_explain_count(run); k++)
+      T_CHECK(strstr(cs_run_explain(run, k)->why, "the same cache") == NULL);
+  cs_run_free(run);
+  ref_free(ref, N);
+  unlink(path);
+  mt_free(m);
+}
+
 /* ------------------------------------------------------------------------ */
 /* 6. Bad traces and impossible geometries                                  */
 /* ------------------------------------------------------------------------ */
@@ -996,6 +1087,7 @@ int main(void) {
   test_hand();
   test_golden();
   test_kinds_presets();
+  test_twins();
   test_bad();
   test_policies();
   test_windows();
