@@ -19,10 +19,12 @@
 **      and off (every level replayed);
 **   3. the same with the 3C split on (one stack-distance pass per
 **      simulated level);
-**   4. two batches of 64 configs in one pass each (batch64() below: all
-**      LRU, and LRU mixed with SRRIP), reported as config-accesses/s, with
-**      the analytic decisions (including the shared all-associativity pass
-**      for LRU) on, and off (every cache replayed, one run);
+**   4. three batches of 64 configs in one pass each (batch64() below: all
+**      LRU; LRU mixed with SRRIP; SRRIP configs that differ at one depth),
+**      reported as config-accesses/s, with the analytic decisions
+**      (including the shared all-associativity pass for LRU and the
+**      sharing of caches that several configs have) on, and off (every
+**      cache replayed, one run);
 **   5. the exact curve: cs_curves_trace, fully associative LRU at every
 **      capacity, every (unit, level);
 **   6. the naive reference simulator of the tests (tests/refsim.h: arrays,
@@ -77,21 +79,43 @@ static int thesis8(cs_config *c) {
   return 0;
 }
 
-/* The 64-config batches, at every depth below the thesis's first three:
-**   lru    lines 512 * 2^k (k = 0..7) x ways 1, 2, 4, ..., 128, all LRU (the
-**          shape of a thesis-style sweep of sizes and associativities);
-**   mixed  lines 512 * 2^k x ways 1, 2, 4, 8 x LRU and SRRIP. */
-static int batch64(cs_config *v, int mixed) {
+/* The 64-config batches:
+**   BATCH_LRU    at every depth below the thesis's first three, lines
+**                512 * 2^k (k = 0..7) x ways 1, 2, 4, ..., 128, all LRU
+**                (the shape of a thesis-style sweep of sizes and
+**                associativities);
+**   BATCH_MIXED  there, lines 512 * 2^k x ways 1, 2, 4, 8 x LRU and SRRIP;
+**   BATCH_DEEP   thesis:4096 with 8-way SRRIP wherever a level has more
+**                than 8 lines, except at depth `deep`, which takes lines
+**                512 * 2^k x ways 1-128 of SRRIP (a sweep of one depth's
+**                cache: the other depths are the same cache in every
+**                config, simulated once). */
+enum { BATCH_LRU, BATCH_MIXED, BATCH_DEEP };
+static int batch64(cs_config *v, int kind, unsigned deep) {
   size_t n = 0;
+  const cs_policy_ops *srrip = cs_policy_find("srrip");
   for (int k = 0; k < 8; k++)
     for (int j = 0; j < 8; j++) {
       cs_config *c = &v[n++];
       cs_diag dg;
       if (cs_preset("thesis:4096", c, &dg)) return -1;
-      c->deflt.lines = 512ull << k;
-      c->deflt.ways = mixed ? 1u << (j >> 1) : 1u << j;
-      c->deflt.policy = cs_policy_find(mixed && (j & 1) ? "srrip" : "lru");
       snprintf(c->name, sizeof c->name, "b%zu", n);
+      if (kind == BATCH_DEEP) {
+        for (unsigned d = 0; d < CS_MAX_LEVELS; d++)
+          if (c->level[d].kind == CS_KIND_CACHE && c->level[d].lines > 8) {
+            c->level[d].ways = 8;
+            c->level[d].policy = srrip;
+          }
+        c->deflt.ways = 8;
+        c->deflt.policy = srrip;
+        c->level[deep] = c->deflt;
+        c->level[deep].lines = 512ull << k;
+        c->level[deep].ways = 1u << j;
+        continue;
+      }
+      c->deflt.lines = 512ull << k;
+      c->deflt.ways = kind == BATCH_MIXED ? 1u << (j >> 1) : 1u << j;
+      c->deflt.policy = cs_policy_find(kind == BATCH_MIXED && (j & 1) ? "srrip" : "lru");
     }
   return 0;
 }
@@ -187,14 +211,20 @@ int main(int argc, char **argv) {
 
   /* 4. batches of 64 */
   cs_config *batch = calloc(64, sizeof *batch), *mixed = calloc(64, sizeof *mixed);
-  if (!batch || !mixed || batch64(batch, 0) || batch64(mixed, 1))
+  cs_config *deep = calloc(64, sizeof *deep);
+  const unsigned deep_d = h->depth >= 2 ? h->depth - 1 : 0; /* the deepest internal depth */
+  if (!batch || !mixed || !deep || batch64(batch, BATCH_LRU, 0) ||
+      batch64(mixed, BATCH_MIXED, 0) || batch64(deep, BATCH_DEEP, deep_d))
     return fail("batch", "could not build the configs");
-  uint64_t b_on, b_off, x_on, x_off;
+  uint64_t b_on, b_off, x_on, x_off, y_on, y_off;
   double t_bon = time_run(r, batch, 64, 1, 0, reps, &b_on);
   double t_boff = time_run(r, batch, 64, 0, 0, 1, &b_off);
   double t_xon = time_run(r, mixed, 64, 1, 0, reps, &x_on);
   double t_xoff = time_run(r, mixed, 64, 0, 0, 1, &x_off);
-  if (b_on != b_off || x_on != x_off) return fail("batch", "analytic and replayed misses differ");
+  double t_yon = time_run(r, deep, 64, 1, 0, reps, &y_on);
+  double t_yoff = time_run(r, deep, 64, 0, 0, 1, &y_off);
+  if (b_on != b_off || x_on != x_off || y_on != y_off)
+    return fail("batch", "analytic and replayed misses differ");
 
   /* 5. the exact curve */
   double t_cv = 1e30;
@@ -256,17 +286,20 @@ int main(int argc, char **argv) {
     "| the same 64, analytic off (each cache replayed; 1 run) | %.4f | %.2f G config-accesses/s | - |\n"
     "| batch of 64 mixed configs (8 sizes x 1-8 ways x LRU, SRRIP), analytic on | %.4f | %.2f G config-accesses/s | - |\n"
     "| the same 64, analytic off (1 run) | %.4f | %.2f G config-accesses/s | - |\n"
+    "| batch of 64 SRRIP configs that differ only at depth %u (8 sizes x 1-128 ways), analytic on | %.4f | %.2f G config-accesses/s | - |\n"
+    "| the same 64, analytic off (1 run) | %.4f | %.2f G config-accesses/s | - |\n"
     "| exact fully associative LRU curve, every level | %.4f | %.1f M accesses/s | >= 30 |\n"
     "| naive reference (tests/refsim.h), first %ld reads per level | %.4f | %.2f M accesses/s | - |\n\n"
     "Replayed one config over the naive reference: %.0fx.  Misses of the one config: %" PRIu64
-    " (the same analytic, replayed and with 3C); of the batches: %" PRIu64 " and %" PRIu64
-    ".\n",
+    " (the same analytic, replayed and with 3C); of the batches: %" PRIu64 ", %" PRIu64
+    " and %" PRIu64 ".\n",
     trace, reps, ref_acc, un.sysname, un.machine, cpu0, sched_getcpu(), h->scene, h->depth, h->width, h->height,
     h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
     t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
     t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
-    t_xoff, 64 * A / t_xoff / 1e9, t_cv, A / t_cv / 1e6,
-    ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on);
+    t_xoff, 64 * A / t_xoff / 1e9, deep_d, t_yon, 64 * A / t_yon / 1e9, t_yoff,
+    64 * A / t_yoff / 1e9, t_cv, A / t_cv / 1e6,
+    ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on);
   fwrite(rep, 1, (size_t)n, stdout);
   if (out) {
     fmt_afile *af;
@@ -280,6 +313,7 @@ int main(int argc, char **argv) {
   free(ln);
   free(batch);
   free(mixed);
+  free(deep);
   fmt_decoder_free(dec);
   fmt_tr_free(r);
   return 0;
