@@ -29,10 +29,10 @@
 **       bypass    misses = accesses;
 **       infinite  misses = distinct lines;
 **       fits      the cache holds every line the level can hold in its set
-**                 (fully associative: lines >= footprint; low index with
-**                 2^k sets: lines >= every possible line of the depth) under
-**                 a policy that fills empty ways first: misses = distinct
-**                 lines;
+**                 (fully associative: lines >= footprint; any index: ways
+**                 >= footprint; low index with 2^k sets: lines >= every
+**                 possible line of the depth) under a policy that fills
+**                 empty ways first: misses = distinct lines;
 **       curve     LRU, fully associative, and the stream's stack distances
 **                 are computed anyway (for the 3C split): misses read off
 **                 the histogram.
@@ -480,6 +480,10 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
       fits = 1;
       snprintf(why, sizeof why, "%" PRIu64 " lines >= footprint %" PRIu64 " nodes",
                l->lines, max_footprint(R, (unsigned)level));
+    } else if (level >= 0 && max_footprint(R, (unsigned)level) <= l->lines / sets) {
+      fits = 1;                  /* any index: one set could hold them all */
+      snprintf(why, sizeof why, "%" PRIu64 " ways >= footprint %" PRIu64 " nodes",
+               l->lines / sets, max_footprint(R, (unsigned)level));
     } else if (level >= 0 && l->index == CS_INDEX_LOW && is_pow2(sets) &&
                possible_lines((unsigned)level, ln) <= l->lines) {
       fits = 1;
