@@ -1,26 +1,20 @@
 /*
 ** brrip.c: BRRIP: a new line enters with RRPV CS_RRIP_MAX, one in CS_RRIP_EPSILON
 ** with CS_RRIP_MAX - 1 (the cache's seeded generator decides).
-** The rest of the policy is in rrip.h.
+** The rest of the policy is in rrip.h and rrip_run.inc.
 */
 #include "rrip.h"
 
-static inline void pol_hit(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu) {
-  (void)nu;
-  rrip_hit(c, set, way);
-}
-static inline uint64_t pol_victim(cs_cache *c, uint64_t set) {
-  return rrip_victim(c, set);
-}
-static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu) {
-  (void)nu;
-  rrip_insert(c, set, way, 1);
+static inline int pol_bimodal(cs_cache *c, uint64_t set) {
+  (void)c;
+  (void)set;
+  return 1;
 }
 
-#define OCTRACE_POLICY_HOOKS
-#include "engine.inc"
+#include "rrip_run.inc"
 
+/* State as srrip.c's. */
 const cs_policy_ops cs_policy_brrip = {
   "brrip", "bimodal RRIP: new lines get a distant prediction, 1 in 32 a long one",
-  CS_POL_FILLS_FIRST, 1, 0, 0, NULL, pol_run, pol_access,
+  CS_POL_FILLS_FIRST, 1, sizeof(uint32_t), 0, NULL, pol_run, pol_access,
 };

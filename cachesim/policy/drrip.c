@@ -10,7 +10,8 @@
 ** BRRIP leader when s % CS_DRRIP_SPACING == CS_DRRIP_SPACING / 2.  A cache
 ** with a single set (fully associative) has only the SRRIP leader and so
 ** behaves as SRRIP; with fewer than CS_DRRIP_SPACING / 2 + 1 sets the same
-** holds.  The cache_state is PSEL (4 bytes).
+** holds.  The cache_state is PSEL (4 bytes).  The rest of the policy is
+** in rrip.h and rrip_run.inc.
 */
 #include "rrip.h"
 
@@ -27,35 +28,28 @@ static void pol_reset(cs_cache *c) {
   *(uint32_t *)(void *)c->cache_state = (CS_DRRIP_PSEL_MAX >> 1);
 }
 
-static inline void pol_hit(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu) {
-  (void)nu;
-  rrip_hit(c, set, way);
-}
-static inline uint64_t pol_victim(cs_cache *c, uint64_t set) {
-  return rrip_victim(c, set);
-}
-static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu) {
-  (void)nu;
+/* Called for every miss of `set` (rrip.h): a miss in a leader moves PSEL,
+** then the set's kind (or, for a follower, PSEL's top bit) says how the
+** new line enters. */
+static inline int pol_bimodal(cs_cache *c, uint64_t set) {
   uint32_t *psel = (uint32_t *)(void *)c->cache_state;
   uint64_t r = set % CS_DRRIP_SPACING;
-  int bimodal;
   if (r == 0) {                                  /* SRRIP leader missed */
     if (*psel < CS_DRRIP_PSEL_MAX) ++*psel;
-    bimodal = 0;
-  } else if (r == CS_DRRIP_SPACING / 2) {        /* BRRIP leader missed */
-    if (*psel > 0) --*psel;
-    bimodal = 1;
-  } else {
-    /* Followers; without a BRRIP leader (few sets) they stay SRRIP. */
-    bimodal = c->sets > CS_DRRIP_SPACING / 2 && ((*psel >> (CS_DRRIP_PSEL_BITS - 1)) & 1);
+    return 0;
   }
-  rrip_insert(c, set, way, bimodal);
+  if (r == CS_DRRIP_SPACING / 2) {               /* BRRIP leader missed */
+    if (*psel > 0) --*psel;
+    return 1;
+  }
+  /* Followers; without a BRRIP leader (few sets) they stay SRRIP. */
+  return c->sets > CS_DRRIP_SPACING / 2 && ((*psel >> (CS_DRRIP_PSEL_BITS - 1)) & 1);
 }
 
-#define OCTRACE_POLICY_HOOKS
-#include "engine.inc"
+#include "rrip_run.inc"
 
+/* State as srrip.c's, and PSEL in cache_state. */
 const cs_policy_ops cs_policy_drrip = {
   "drrip", "dynamic RRIP: set dueling picks SRRIP or BRRIP insertion",
-  CS_POL_FILLS_FIRST, 1, 0, sizeof(uint32_t), pol_reset, pol_run, pol_access,
+  CS_POL_FILLS_FIRST, 1, sizeof(uint32_t), sizeof(uint32_t), pol_reset, pol_run, pol_access,
 };
