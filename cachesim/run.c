@@ -417,13 +417,11 @@ static uint64_t mix64(uint64_t h, uint64_t v) {
 }
 static uint64_t cache_key(long stream_index, const cs_level_cfg *l) {
   const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
-  uint64_t pi = 0;
-  while (cs_policy_at(pi) && cs_policy_at(pi) != ops) pi++;
   uint64_t h = mix64(0, (uint64_t)stream_index);
   h = mix64(h, (uint64_t)l->kind);
   h = mix64(h, l->lines);
   h = mix64(h, cs_level_sets(l));
-  h = mix64(h, pi);
+  h = mix64(h, (uint64_t)(uintptr_t)ops);    /* the map lives for one run */
   h = mix64(h, (uint64_t)l->line_nodes << 8 | (uint64_t)l->index);
   h = mix64(h, l->seed);
   return h == CS_NO_LINE ? h - 1 : h;
