@@ -19,20 +19,10 @@
 ** which is called once for every miss of `set` (in the order of the
 ** misses, so that a policy may keep state there: DRRIP's PSEL) and says
 ** whether the new line enters as BRRIP (1) or as SRRIP (0), and then
-** includes rrip_run.inc, which builds the replay from it.  The replay has
-** two representations of a set's state, chosen by the geometry when the
-** cache is made (like lru.c's):
-**
-**   - at most RRIP_PACKED_WAYS ways: one 32-bit word of set_state (the
-**     RRPVs, 2 bits a way from bit 0; the way hit or filled last, 4 bits
-**     at bit 16; the count of filled ways, 4 bits at bit 20), with the tags
-**     compared in straight-line code and the victim found with bit tricks
-**     on the word (rrip_packed_victim);
-**   - more ways: the engine (engine.inc), with one byte of line_state per
-**     way.
-**
-** Both give the same hits and misses (the tests run every geometry against
-** the reference), and draw the same random numbers in the same order.
+** includes rrip_run.inc, which builds the replay from it: sets of at most
+** 8 ways keep their RRPVs in one packed word (packed.inc), 2 bits a way,
+** with the victim found by bit tricks on the word (rrip_packed_victim);
+** larger sets go through the engine with one byte of line_state a way.
 */
 #ifndef OCTRACE_POLICY_RRIP_H
 #define OCTRACE_POLICY_RRIP_H
@@ -47,13 +37,6 @@
 /* BRRIP's chance of a long (MAX - 1) insertion is 1 / CS_RRIP_EPSILON.
 ** Default 32, as in the paper. */
 #define CS_RRIP_EPSILON 32
-/* Largest way count whose state is one packed word.  Default 8: 8 RRPVs
-** of 2 bits, the last way and the fill count fit in 32 bits.  On the
-** benchmark trace, thesis:4096 with 8-way SRRIP (or BRRIP, DRRIP) at every
-** depth of more than 8 lines took 28 ms a run with the packed sets against
-** 33 through the engine, decode included: the replay about 10 ms against
-** 15 (results/bench/README.md). */
-#define RRIP_PACKED_WAYS 8
 
 /* The RRPV of a new line. */
 static inline unsigned rrip_new_rrpv(cs_cache *c, int bimodal) {
