@@ -2,7 +2,8 @@
 ** registry.c: the one list of replacement policies.
 **
 ** Each policy is a static const cs_policy_ops in a file of its own
-** (policy/NAME.c, built on the engine template engine.inc).  Adding a
+** (policy/NAME.c, built on the engine template engine.inc, and for sets of
+** up to 8 ways on packed.inc where the policy has a packed form).  Adding a
 ** policy means writing that file and adding one line to CS_POLICIES below,
 ** which both declares it and enters it in the table; nothing else in
 ** cachesim names a policy.  Lookups are by name, case-insensitive.  The
