@@ -18,7 +18,8 @@
 **      decode-only figure do; with the analytic decisions on (the default)
 **      and off (every level replayed);
 **   3. the same with the 3C split on (one stack-distance pass per
-**      simulated level);
+**      simulated level), and the same geometry under each policy of the
+**      registry with every level replayed;
 **   4. three batches of 64 configs in one pass each (batch64() below: all
 **      LRU; LRU mixed with SRRIP; SRRIP configs that differ at one depth),
 **      reported as config-accesses/s, with the analytic decisions
@@ -67,14 +68,22 @@ static int fail(const char *what, const char *msg) {
 }
 
 /* thesis:4096 with 8 ways wherever a level has more than 8 lines. */
-static int thesis8(cs_config *c) {
+/* thesis:4096 with 8 ways of policy p (NULL: LRU) wherever a level has
+** more than 8 lines. */
+static int thesis8(cs_config *c, const cs_policy_ops *p) {
   cs_diag dg;
   if (cs_preset("thesis:4096", c, &dg)) return -1;
   for (unsigned d = 0; d < CS_MAX_LEVELS; d++) {
     cs_level_cfg *l = c->level[d].kind == CS_KIND_CACHE ? &c->level[d] : NULL;
-    if (l && l->lines > 8) l->ways = 8;
+    if (l && l->lines > 8) {
+      l->ways = 8;
+      if (p) l->policy = p;
+    }
   }
-  if (c->deflt.kind == CS_KIND_CACHE && c->deflt.lines > 8) c->deflt.ways = 8;
+  if (c->deflt.kind == CS_KIND_CACHE && c->deflt.lines > 8) {
+    c->deflt.ways = 8;
+    if (p) c->deflt.policy = p;
+  }
   snprintf(c->name, sizeof c->name, "thesis:4096/8way");
   return 0;
 }
@@ -197,7 +206,7 @@ int main(int argc, char **argv) {
 
   /* 2-3. one config */
   cs_config one;
-  if (thesis8(&one)) return fail("thesis:4096", "preset failed");
+  if (thesis8(&one, NULL)) return fail("thesis:4096", "preset failed");
   uint64_t m_on, m_off, m_3c, m_fresh;
   double t_fresh = time_run(r, &one, 1, 1, 0, reps, &m_fresh);
   /* From here on every run reuses one decoder, as a sweep's workers do
@@ -208,6 +217,19 @@ int main(int argc, char **argv) {
   double t_3c = time_run(r, &one, 1, 1, 1, reps, &m_3c);
   if (m_on != m_off || m_on != m_3c || m_on != m_fresh)
     return fail("one config", "analytic and replayed misses differ");
+  /* The same config under each policy, analytic off (every level replayed,
+  ** so each policy's replay is what is timed). */
+  char polrows[2048];
+  int pn = 0;
+  for (size_t pi = 0; cs_policy_at(pi); pi++) {
+    cs_config pc;
+    if (thesis8(&pc, cs_policy_at(pi))) return fail("thesis:4096", "preset failed");
+    double tp = time_run(r, &pc, 1, 0, 0, reps, NULL);
+    pn += snprintf(polrows + pn, sizeof polrows - (size_t)pn,
+                   "| one config, thesis:4096 8-way %s, analytic off | %.4f | %.0f M accesses/s | - |\n",
+                   cs_policy_name(cs_policy_at(pi)), tp, A / tp / 1e6);
+    if (pn >= (int)sizeof polrows) return fail("report", "policy rows too long");
+  }
 
   /* 4. batches of 64 */
   cs_config *batch = calloc(64, sizeof *batch), *mixed = calloc(64, sizeof *mixed);
@@ -269,7 +291,7 @@ int main(int argc, char **argv) {
   /* 7. report */
   struct utsname un;
   uname(&un);
-  char rep[8192];
+  char rep[16384];
   int n = snprintf(rep, sizeof rep,
     "# cachesim speed (issue 4 section 5)\n\n"
     "Made with `build/bin/bench_cachesim %s --reps %d --ref-accesses %ld` on %s %s, "
@@ -282,6 +304,7 @@ int main(int argc, char **argv) {
     "| one config, thesis:4096 8-way LRU, analytic on (default), decoder reused | %.4f | %.0f M accesses/s | >= 200 |\n"
     "| one config, analytic off (every level replayed) | %.4f | %.0f M accesses/s | - |\n"
     "| one config, analytic on, 3C split on | %.4f | %.0f M accesses/s | - |\n"
+    "%s"
     "| batch of 64 LRU configs (8 sizes x 1-128 ways), analytic on | %.4f | %.2f G config-accesses/s | >= 5 |\n"
     "| the same 64, analytic off (each cache replayed; 1 run) | %.4f | %.2f G config-accesses/s | - |\n"
     "| batch of 64 mixed configs (8 sizes x 1-8 ways x LRU, SRRIP), analytic on | %.4f | %.2f G config-accesses/s | - |\n"
@@ -296,10 +319,11 @@ int main(int argc, char **argv) {
     trace, reps, ref_acc, un.sysname, un.machine, cpu0, sched_getcpu(), h->scene, h->depth, h->width, h->height,
     h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
     t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
-    t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
+    polrows, t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
     t_xoff, 64 * A / t_xoff / 1e9, deep_d, t_yon, 64 * A / t_yon / 1e9, t_yoff,
     64 * A / t_yoff / 1e9, t_cv, A / t_cv / 1e6,
     ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on);
+  if (n < 0 || n >= (int)sizeof rep) return fail("report", "too long for its buffer");
   fwrite(rep, 1, (size_t)n, stdout);
   if (out) {
     fmt_afile *af;
