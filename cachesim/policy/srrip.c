@@ -12,7 +12,7 @@ static inline int pol_bimodal(cs_cache *c, uint64_t set) {
 
 #include "rrip_run.inc"
 
-/* set_state: the packed word of sets of at most RRIP_PACKED_WAYS ways;
+/* set_state: the packed word of sets of at most CS_PACKED_WAYS ways;
 ** line_state: the engine's RRPV byte per way. */
 const cs_policy_ops cs_policy_srrip = {
   "srrip", "static RRIP: new lines get a long re-reference prediction (RRPV 2 of 3)",
