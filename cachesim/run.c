@@ -409,21 +409,13 @@ static int same_cache(const cs_level_cfg *a, const cs_level_cfg *b) {
   return a->kind == b->kind && a->lines == b->lines && cs_level_sets(a) == cs_level_sets(b) &&
          pa == pb && a->line_nodes == b->line_nodes && a->index == b->index && a->seed == b->seed;
 }
-static uint64_t mix64(uint64_t h, uint64_t v) {
-  h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
-  h ^= h >> 31;
-  h *= 0xbf58476d1ce4e5b9ull;
-  return h ^ h >> 29;
-}
 static uint64_t cache_key(long stream_index, const cs_level_cfg *l) {
   const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
-  uint64_t h = mix64(0, (uint64_t)stream_index);
-  h = mix64(h, (uint64_t)l->kind);
-  h = mix64(h, l->lines);
-  h = mix64(h, cs_level_sets(l));
-  h = mix64(h, (uint64_t)(uintptr_t)ops);    /* the map lives for one run */
-  h = mix64(h, (uint64_t)l->line_nodes << 8 | (uint64_t)l->index);
-  h = mix64(h, l->seed);
+  const uint64_t field[] = {(uint64_t)stream_index, (uint64_t)l->kind, l->lines,
+                            cs_level_sets(l), (uint64_t)(uintptr_t)ops, /* one run's map */
+                            (uint64_t)l->line_nodes << 8 | (uint64_t)l->index, l->seed};
+  uint64_t h = 0;
+  for (size_t i = 0; i < sizeof field / sizeof field[0]; i++) h = cs_mix64(h ^ field[i]);
   return h == CS_NO_LINE ? h - 1 : h;
 }
 
@@ -474,14 +466,10 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   if (R->opts->analytic && (ops->flags & CS_POL_FILLS_FIRST)) {       /* 4 */
     int fits = 0;
     char why[96] = "";
-    if (level >= 0 && sets == 1 && max_footprint(R, (unsigned)level) <= l->lines) {
-      fits = 1;
-      snprintf(why, sizeof why, "%" PRIu64 " lines >= footprint %" PRIu64 " nodes",
-               l->lines, max_footprint(R, (unsigned)level));
-    } else if (level >= 0 && max_footprint(R, (unsigned)level) <= l->lines / sets) {
+    if (level >= 0 && max_footprint(R, (unsigned)level) <= l->lines / sets) {
       fits = 1;                  /* any index: one set could hold them all */
-      snprintf(why, sizeof why, "%" PRIu64 " ways >= footprint %" PRIu64 " nodes",
-               l->lines / sets, max_footprint(R, (unsigned)level));
+      snprintf(why, sizeof why, "%" PRIu64 " %s >= footprint %" PRIu64 " nodes",
+               l->lines / sets, sets == 1 ? "lines" : "ways", max_footprint(R, (unsigned)level));
     } else if (level >= 0 && l->index == CS_INDEX_LOW && is_pow2(sets) &&
                possible_lines((unsigned)level, ln) <= l->lines) {
       fits = 1;

@@ -80,6 +80,8 @@ const double XFORM_TOL = 1e-9;
 
 const char *const GRID_NAME = "voxels";
 const int32_t SCENE_VERSION = 2;
+/* The metadata key of the scene version (scene_vdb.md section 6). */
+const char *const SCENE_VERSION_KEY = "octrace_scene_version";
 
 /* The metadata key of the grid checksum (scene_vdb.md section 6): XXH64,
 ** seed 0, of the grid's bytes from its grid offset to its end offset
@@ -168,7 +170,8 @@ public:
     /* 3. */
     GridInfo gi;
     header(is, *gd, &gi);
-    if (!gi.has_version) throw SceneError("metadata 'octrace_scene_version' missing or not int32");
+    if (!gi.has_version)
+      throw SceneError(std::string("metadata '") + SCENE_VERSION_KEY + "' missing or not int32");
     if (gi.version != SCENE_VERSION)
       throw SceneError("scene version " + std::to_string(gi.version) + " (this build reads " +
                         std::to_string(SCENE_VERSION) + "; voxelize the scene again)");
@@ -333,7 +336,7 @@ private:
                             std::to_string(b));
         continue;
       }
-      if (gi && key == "octrace_scene_version" && type == "int32") {
+      if (gi && key == SCENE_VERSION_KEY && type == "int32") {
         gi->has_version = 1;
         gi->version = (int32_t)u32(is);
         continue;
@@ -447,7 +450,7 @@ vox_status encode(const vox_scene *s, unsigned char **buf, size_t *len,
   xf->postTranslate(openvdb::Vec3d(s->origin[0] + 0.5 * h, s->origin[1] + 0.5 * h,
                                    s->origin[2] + 0.5 * h));
   grid->setTransform(xf);
-  grid->insertMeta("octrace_scene_version", openvdb::Int32Metadata(SCENE_VERSION));
+  grid->insertMeta(SCENE_VERSION_KEY, openvdb::Int32Metadata(SCENE_VERSION));
   grid->insertMeta("octrace_version", openvdb::StringMetadata(OCTRACE_VERSION));
   grid->insertMeta("depth", openvdb::Int32Metadata((int32_t)D));
   grid->insertMeta("voxel_count", openvdb::Int64Metadata((int64_t)s->count));
