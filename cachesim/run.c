@@ -521,7 +521,7 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
     R->cons[d->consumer].aa_candidate = 1;
     R->streams[d->stream].aa_users++;
   }
-  R->cons[d->consumer].explain = run->nexplain;
+  if (!st) R->cons[d->consumer].explain = run->nexplain;
   for (int g = 0; sampled && !st && g < CS_SAMPLE_GROUPS; g++) {
     long rs = R->streams[d->stream].rep[g];
     stream *r = &R->streams[rs];

@@ -483,7 +483,7 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
     ** first, then their casts (see RAY_BATCH).  A tile wholly outside the
     ** cull rectangle is all misses with no reads; without a frame to fill
     ** that is two stores per pixel. */
-    const unsigned np = w * h;
+    const uint64_t np = (uint64_t)w * h;  /* 2^32 for a 65536 x 65536 tile */
     if (!fr && !R->cu.all && ((long)(tx * R->t.T + w - 1) < R->cu.x0 || (long)(tx * R->t.T) > R->cu.x1 ||
                               (long)(ty * R->t.T + h - 1) < R->cu.y0 || (long)(ty * R->t.T) > R->cu.y1)) {
       memset(b->len + r, 0, np * sizeof *b->len);
@@ -491,16 +491,18 @@ static tg_status run_job(render *R, job *jb, tg_reads *rd) {
       r += np;
       continue;
     }
-    for (unsigned p0 = 0; p0 < np; p0 += RAY_BATCH) {
-      const unsigned p1 = np - p0 < RAY_BATCH ? np : p0 + RAY_BATCH;
+    for (uint64_t p0 = 0; p0 < np; p0 += RAY_BATCH) {
+      const uint64_t p1 = np - p0 < RAY_BATCH ? np : p0 + RAY_BATCH;
       tg_ray ray[RAY_BATCH];
-      const unsigned x0 = p0 % w, y0 = p0 / w;
-      for (unsigned q = p0, xx = x0, yy = y0; q < p1; q++) {
+      const unsigned x0 = (unsigned)(p0 % w), y0 = (unsigned)(p0 / w);
+      unsigned xx = x0, yy = y0;
+      for (uint64_t q = p0; q < p1; q++) {
         unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
         if (!culled(&R->cu, px, py)) tg_cam_ray(&R->cam, px, py, &ray[q - p0]);
         if (++xx == w) { xx = 0; yy++; }
       }
-      for (unsigned q = p0, xx = x0, yy = y0; q < p1; q++, r++) {
+      xx = x0, yy = y0;
+      for (uint64_t q = p0; q < p1; q++, r++) {
         unsigned px = tx * R->t.T + xx, py = ty * R->t.T + yy;
         if (++xx == w) { xx = 0; yy++; }
         tg_hit hit;
