@@ -156,6 +156,32 @@ static void test_scene(unsigned D, uint64_t *vox, size_t nv, int rays) {
   }
   T_EQ_INT(dbad, 0);
   T_EQ_INT(tg_svo_descriptor(s, 2), -1);
+  /* 1b. The same octree from the voxels' parents (tg_svo_build_parents):
+  ** the same nodes per level and the same descriptor for every node. */
+  uint64_t *par = malloc((nv ? nv : 1) * sizeof *par);
+  uint8_t *pm = malloc(nv ? nv : 1);
+  size_t np = 0;
+  for (size_t i = 0; i < nv; i++) {
+    if (!np || par[np - 1] != vox[i] >> 3) { par[np] = vox[i] >> 3; pm[np++] = 0; }
+    pm[np - 1] |= (uint8_t)(1u << (vox[i] & 7));
+  }
+  tg_svo *sp = NULL;
+  if (T_EQ_INT(tg_svo_build_parents(par, pm, np, D, &sp), TG_OK)) {
+    T_EQ_U64(tg_svo_voxels(sp), nv);
+    T_EQ_U64(tg_svo_bytes(sp), tg_svo_bytes(s));
+    int pbad = 0;
+    for (unsigned d = 0; d < D; d++) {
+      pbad += tg_svo_level_nodes(sp, d) != tg_svo_level_nodes(s, d);
+      for (size_t i = 0; i < nv; i++) {
+        uint64_t node = vox[i] >> 3 * (D - d);
+        if (tg_svo_descriptor(sp, node) != tg_svo_descriptor(s, node)) pbad++;
+      }
+    }
+    T_EQ_INT(pbad, 0);
+  }
+  tg_svo_free(sp);
+  free(par);
+  free(pm);
   /* 2, 3. Rays. */
   double N = (double)(1ull << D);
   int bad = 0;
@@ -221,6 +247,39 @@ static void test_traversal(void) {
   /* Unsorted input is refused. */
   uint64_t two[2] = {fmt_morton_encode(1, 0, 0, 3), fmt_morton_encode(0, 0, 0, 3)};
   T_EQ_INT(tg_svo_build(two, 2, 3, &s), TG_E_ARG);
+  /* So are parents out of order, repeated, of the wrong depth, with an
+  ** empty mask or missing arrays, and depths outside 1..21; none, and the
+  ** root alone at depth 1, are fine. */
+  uint64_t pa[2] = {fmt_morton_encode(1, 0, 0, 2), fmt_morton_encode(0, 0, 1, 2)};
+  uint64_t pdup[2] = {pa[0], pa[0]}, pdeep[2] = {pa[0] << 3, pa[1] << 3};
+  uint8_t ma[2] = {0x81, 0x10}, mz[2] = {0x81, 0};
+  if (T_EQ_INT(tg_svo_build_parents(pa, ma, 2, 3, &s), TG_OK)) {
+    T_EQ_U64(tg_svo_voxels(s), 3);
+    T_EQ_INT(tg_svo_descriptor(s, pa[1]), 2 << 8);
+    T_EQ_INT(tg_svo_descriptor(s, pa[0] >> 3), 1 << 2 | 1 << 8);
+    tg_svo_free(s);
+  }
+  uint64_t rev[2] = {pa[1], pa[0]};
+  T_EQ_INT(tg_svo_build_parents(rev, ma, 2, 3, &s), TG_E_ARG);
+  T_CHECK(s == NULL);
+  T_EQ_INT(tg_svo_build_parents(pdup, ma, 2, 3, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(pdeep, ma, 2, 3, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(pa, mz, 2, 3, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(NULL, ma, 2, 3, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(pa, NULL, 2, 3, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(pa, ma, 2, 0, &s), TG_E_ARG);
+  T_EQ_INT(tg_svo_build_parents(pa, ma, 2, 22, &s), TG_E_ARG);
+  if (T_EQ_INT(tg_svo_build_parents(NULL, NULL, 0, 4, &s), TG_OK)) {
+    T_EQ_U64(tg_svo_nodes(s), 0);
+    tg_svo_free(s);
+  }
+  uint64_t root = 1;
+  uint8_t all = 0xFF;
+  if (T_EQ_INT(tg_svo_build_parents(&root, &all, 1, 1, &s), TG_OK)) {
+    T_EQ_U64(tg_svo_voxels(s), 8);
+    T_EQ_INT(tg_svo_descriptor(s, 1), 0xAAAA);
+    tg_svo_free(s);
+  }
 }
 
 static void test_tiles(void) {

@@ -62,6 +62,32 @@ static uint64_t *scene_codes(const vox_scene *s, size_t *n) {
   return c;
 }
 
+/* vox_scene_parents against the voxels: the distinct codes >> 3 in
+** order, each with the OR of its voxels' octant bits (a naive pass over
+** vox_scene_codes). */
+static void check_parents(const vox_scene *s, const char *what) {
+  size_t n = 0, np = 0;
+  uint64_t *c = scene_codes(s, &n), *pc = NULL;
+  uint8_t *pm = NULL;
+  if (!T_EQ_INT(vox_scene_parents(s, &pc, &pm, &np), VOX_OK)) {
+    free(c);
+    return;
+  }
+  size_t k = 0;
+  int ok = 1;
+  for (size_t i = 0; i < n && ok; k++) {
+    uint64_t p = c[i] >> 3;
+    unsigned m = 0;
+    for (; i < n && c[i] >> 3 == p; i++) m |= 1u << (c[i] & 7);
+    ok = k < np && pc[k] == p && pm[k] == m;
+  }
+  if (!T_CHECK(ok && k == np)) fprintf(stderr, "  %s: parents differ at %zu (%zu of them)\n", what, k, np);
+  T_CHECK(np ? pc && pm : !pc && !pm);
+  free(c);
+  free(pc);
+  free(pm);
+}
+
 /* 1 when both code arrays are equal; prints the first difference. */
 static int same_codes(const uint64_t *a, size_t na, const uint64_t *b, size_t nb,
                       const char *what) {
@@ -685,6 +711,7 @@ static void test_solid_bunny(void) {
     vox_scene_stats(a, &st);
     T_EQ_U64(st.open_scanlines, 0);   /* the bunny is closed */
     T_CHECK(vox_scene_voxel_count(a) > st.surface_voxels);
+    check_parents(a, "bunny d8 solid");    /* full bricks inside */
   }
   vox_scene_free(a);
   vox_scene_free(b);
@@ -724,6 +751,8 @@ static void test_roundtrip(void) {
       same_codes(ca, na, cb, nb, "round trip");
       free(ca);
       free(cb);
+      check_parents(s, "bunny d6, made");
+      check_parents(r, "bunny d6, read");
       T_EQ_U64(vox_scene_depth(r), 6);
       T_EQ_U64(vox_scene_hash(r), vox_scene_hash(s));
       T_EQ_U64(vox_scene_voxel_count(r), vox_scene_voxel_count(s));
@@ -752,6 +781,7 @@ static void test_roundtrip(void) {
     if (T_EQ_INT(vox_scene_open(tmp("small.vdb"), &r, NULL), VOX_OK)) {
       T_EQ_U64(vox_scene_hash(r), vox_scene_hash(s));
       T_EQ_U64(vox_scene_voxel_count(r), vox_scene_voxel_count(s));
+      check_parents(r, "segment, small depth");
     }
     vox_scene_free(r);
     vox_scene_free(s);

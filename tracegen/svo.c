@@ -15,7 +15,10 @@
 **
 ** Sorted levels make the build a single bottom-up pass over the sorted voxel
 ** codes (each level is the distinct parents of the one below, in order), and
-** make first[] a prefix sum of popcounts.  Memory is 5 bytes per internal
+** make first[] a prefix sum of popcounts.  The pass can also start one level
+** up, from the voxels' parents with their masks (tg_svo_build_parents):
+** a scene's bricks give those directly, a quarter of the entries or fewer,
+** and the build from a scene then never lists its voxels.  Memory is 5 bytes per internal
 ** node (4 for the level D-1 nodes' absent first[] aside).  The node codes,
 ** needed only while building, are freed at the end of the build; the
 ** model's descriptor of a node is found by walking down from the root, one
@@ -58,39 +61,23 @@ void tg_svo_free(tg_svo *s) {
   free(s);
 }
 
-/* Build bottom-up.
-**   1. Level D-1: the distinct parents of the voxels, each with the mask of
-**      its voxel children.
-**   2. Level d from level d+1 the same way, and first[d] as the running
-**      popcount of level d's masks (children are in the same order).
-**   3. Check the invariants (assert builds). */
-tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo **out) {
-  *out = NULL;
-  if (depth < 1 || depth > FMT_MORTON_MAX_DEPTH) return TG_E_ARG;
-  for (size_t i = 0; i < n; i++)
-    if (!fmt_morton_valid(voxels[i]) || fmt_morton_depth(voxels[i]) != depth ||
-        (i && voxels[i] <= voxels[i - 1]))
-      return TG_E_ARG;
-  tg_svo *s = calloc(1, sizeof *s);
-  if (!s) return TG_E_NOMEM;
-  s->depth = depth;
-  s->voxels = n;
-
-  /* 1, 2. Children of the level being built: codes `below`, count nb. */
-  const uint64_t *below = voxels;
-  size_t nb = n;
-  for (int d = (int)depth - 1; d >= 0; d--) {
+/* Build levels top..0 of s bottom-up from `below`, the nb ascending codes
+** of level top + 1 (the voxels when top = D-1): level d is the distinct
+** parents of level d+1 with the masks of their children there, and
+** first[d] (d < D-1) the index in level d+1 of each node's first child.
+** Each level's codes are kept (code[d]) as the next one's `below`; the
+** caller frees them. */
+static tg_status build_levels(tg_svo *s, int top, const uint64_t *below, size_t nb) {
+  for (int d = top; d >= 0; d--) {
+    if (nb > UINT32_MAX) return TG_E_ARG;
     size_t np = 0;
     for (size_t i = 0; i < nb; i++)
       if (i == 0 || (below[i] >> 3) != (below[i - 1] >> 3)) np++;
     s->count[d] = np;
     s->code[d] = malloc((np ? np : 1) * sizeof *s->code[d]);
     s->mask[d] = calloc(np ? np : 1, 1);
-    if (d < (int)depth - 1) s->first[d] = malloc((np ? np : 1) * sizeof *s->first[d]);
-    if (!s->code[d] || !s->mask[d] || (d < (int)depth - 1 && !s->first[d])) {
-      tg_svo_free(s);
-      return TG_E_NOMEM;
-    }
+    if (d < (int)s->depth - 1) s->first[d] = malloc((np ? np : 1) * sizeof *s->first[d]);
+    if (!s->code[d] || !s->mask[d] || (d < (int)s->depth - 1 && !s->first[d])) return TG_E_NOMEM;
     size_t j = (size_t)-1;
     for (size_t i = 0; i < nb; i++) {
       uint64_t p = below[i] >> 3;
@@ -101,18 +88,86 @@ tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo 
       }
       s->mask[d][j] |= (uint8_t)(1u << (below[i] & 7));
     }
-    if (nb > UINT32_MAX) { tg_svo_free(s); return TG_E_ARG; }
     below = s->code[d];
     nb = np;
   }
-  /* 3. */
+  return TG_OK;
+}
+
+/* Check the invariants (assert builds), drop the node codes of levels
+** 0..owned-1 (those of the levels below were lent by the caller), hand s
+** out. */
+static tg_status build_done(tg_svo *s, unsigned owned, tg_svo **out) {
   assert(tg_svo_check(s));
-  for (unsigned d = 0; d < depth; d++) {
-    free(s->code[d]);
+  for (unsigned d = 0; d < s->depth; d++) {
+    if (d < owned) free(s->code[d]);
     s->code[d] = NULL;
   }
   *out = s;
   return TG_OK;
+}
+
+/* From the voxels.
+**   1. Check them: valid codes of depth D, strictly ascending.
+**   2. Levels D-1..0 (build_levels).
+**   3. Check the invariants, drop the codes (build_done). */
+tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo **out) {
+  *out = NULL;
+  if (depth < 1 || depth > FMT_MORTON_MAX_DEPTH) return TG_E_ARG;
+  for (size_t i = 0; i < n; i++)                                      /* 1 */
+    if (!fmt_morton_valid(voxels[i]) || fmt_morton_depth(voxels[i]) != depth ||
+        (i && voxels[i] <= voxels[i - 1]))
+      return TG_E_ARG;
+  tg_svo *s = calloc(1, sizeof *s);
+  if (!s) return TG_E_NOMEM;
+  s->depth = depth;
+  s->voxels = n;
+  tg_status st = build_levels(s, (int)depth - 1, voxels, n);          /* 2 */
+  if (st) {
+    tg_svo_free(s);
+    return st;
+  }
+  return build_done(s, depth, out);                                   /* 3 */
+}
+
+/* From the voxels' parents.
+**   1. Check them: valid codes of depth D-1, strictly ascending, each
+**      with a non-zero mask; count the voxels.
+**   2. Level D-1 is the parents themselves (their masks copied; their
+**      codes are the caller's, lent to the invariant checker).
+**   3. Levels D-2..0 (build_levels) from the parents.
+**   4. Check the invariants, drop the codes (build_done). */
+tg_status tg_svo_build_parents(const uint64_t *parents, const uint8_t *masks, size_t n,
+                               unsigned depth, tg_svo **out) {
+  *out = NULL;
+  if (depth < 1 || depth > FMT_MORTON_MAX_DEPTH || (n && (!parents || !masks))) return TG_E_ARG;
+  if (n > UINT32_MAX) return TG_E_ARG;
+  uint64_t voxels = 0;
+  for (size_t i = 0; i < n; i++) {                                    /* 1 */
+    if (!fmt_morton_valid(parents[i]) || fmt_morton_depth(parents[i]) != depth - 1 ||
+        (i && parents[i] <= parents[i - 1]) || masks[i] == 0)
+      return TG_E_ARG;
+    voxels += (uint64_t)__builtin_popcount(masks[i]);
+  }
+  tg_svo *s = calloc(1, sizeof *s);
+  if (!s) return TG_E_NOMEM;
+  s->depth = depth;
+  s->voxels = voxels;
+  const unsigned top = depth - 1;                                     /* 2 */
+  s->count[top] = n;
+  s->mask[top] = malloc(n ? n : 1);
+  if (!s->mask[top]) {
+    tg_svo_free(s);
+    return TG_E_NOMEM;
+  }
+  if (n) memcpy(s->mask[top], masks, n);
+  tg_status st = build_levels(s, (int)top - 1, parents, n);           /* 3 */
+  if (st) {
+    tg_svo_free(s);
+    return st;
+  }
+  s->code[top] = (uint64_t *)(uintptr_t)parents;                      /* 4 */
+  return build_done(s, top, out);
 }
 
 #ifndef NDEBUG

@@ -59,6 +59,12 @@ typedef struct tg_svo tg_svo;
 /* Build the octree of depth D (1..21) over n voxels given as strictly
 ** ascending Morton codes of depth D (vox_scene_codes() gives them). */
 tg_status tg_svo_build(const uint64_t *voxels, size_t n, unsigned depth, tg_svo **out);
+/* The same octree from the voxels' parents: the n internal nodes of depth
+** D-1 as strictly ascending Morton codes, each with its non-zero child
+** mask (bit o set: voxel parent << 3 | o); vox_scene_parents() gives them
+** without listing the voxels, which is the fast way from a scene. */
+tg_status tg_svo_build_parents(const uint64_t *parents, const uint8_t *masks, size_t n,
+                               unsigned depth, tg_svo **out);
 void tg_svo_free(tg_svo *s);
 
 unsigned tg_svo_depth(const tg_svo *s);

@@ -241,6 +241,13 @@ vox_status vox_scene_set_source(vox_scene *s, const char *source,
 ** malloc'd (NULL when *n == 0); the caller frees it. */
 vox_status vox_scene_codes(const vox_scene *s, uint64_t **codes, size_t *n);
 
+/* The voxels' parents, the internal nodes of depth D-1, as ascending
+** Morton codes with their child masks (bit o set: voxel code << 3 | o is
+** occupied), read off the scene's bricks without listing the voxels (a
+** quarter of the entries or fewer, and no pass per voxel).  *codes and
+** *masks are malloc'd (NULL when *n == 0); the caller frees both. */
+vox_status vox_scene_parents(const vox_scene *s, uint64_t **codes, uint8_t **masks, size_t *n);
+
 /* 1 when voxel (x, y, z) is occupied; 0 when not or outside the cube. */
 int vox_scene_contains(const vox_scene *s, uint32_t x, uint32_t y, uint32_t z);
 

@@ -71,6 +71,11 @@ uint64_t vox_bset_hash(const vox_bset *s);           /* scene_vdb.md 5 */
 int vox_bset_contains(const vox_bset *s, uint32_t x, uint32_t y, uint32_t z);
 /* Write the ascending codes into out (vox_bset_count entries). */
 void vox_bset_codes(const vox_bset *s, uint64_t *out);
+/* The voxels' parents (the internal nodes of depth D-1): how many, and
+** their ascending codes with their child masks (bit o: voxel code << 3 | o)
+** into codes and masks (vox_bset_parent_count entries each). */
+size_t vox_bset_parent_count(const vox_bset *s);
+void vox_bset_parents(const vox_bset *s, uint64_t *codes, uint8_t *masks);
 /* Invariant checker (run under assert): keys ascending, unique, valid at
 ** depth D - L, masks nonzero and confined to 8^L bits. */
 int vox_bset_check(const vox_bset *s);

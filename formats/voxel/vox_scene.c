@@ -274,6 +274,27 @@ vox_status vox_scene_codes(const vox_scene *s, uint64_t **codes, size_t *n) {
   return VOX_OK;
 }
 
+vox_status vox_scene_parents(const vox_scene *s, uint64_t **codes, uint8_t **masks, size_t *n) {
+  *codes = NULL;
+  *masks = NULL;
+  *n = 0;
+  size_t np = vox_bset_parent_count(&s->set);
+  if (np == 0) return VOX_OK;
+  if (np > SIZE_MAX / sizeof **codes) return VOX_E_NOMEM;
+  uint64_t *c = malloc(np * sizeof *c);
+  uint8_t *m = malloc(np);
+  if (!c || !m) {
+    free(c);
+    free(m);
+    return VOX_E_NOMEM;
+  }
+  vox_bset_parents(&s->set, c, m);
+  *codes = c;
+  *masks = m;
+  *n = np;
+  return VOX_OK;
+}
+
 int vox_scene_contains(const vox_scene *s, uint32_t x, uint32_t y, uint32_t z) {
   return vox_bset_contains(&s->set, x, y, z);
 }

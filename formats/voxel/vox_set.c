@@ -277,6 +277,38 @@ void vox_bset_codes(const vox_bset *s, uint64_t *out) {
   }
 }
 
+/* The voxels' parents from the bricks.  A brick of L levels holds the
+** 8^(L-1) parents key << 3(L-1) | q, q ascending, and parent q's child
+** mask is byte q of the brick's mask (bits 8q..8q+7: local index
+** q << 3 | octant), so the parents come in ascending order, each once,
+** without listing a voxel. */
+static inline unsigned byte_nonzero_count(uint64_t w) {
+  const uint64_t lo7 = 0x7F7F7F7F7F7F7F7Full;
+  return (unsigned)__builtin_popcountll((((w & lo7) + lo7) | w) & ~lo7);
+}
+
+size_t vox_bset_parent_count(const vox_bset *s) {
+  size_t c = 0;
+  for (size_t i = 0; i < s->n; i++)
+    for (unsigned w = 0; w < 8; w++) c += byte_nonzero_count(s->b[i].m[w]);
+  return c;
+}
+
+void vox_bset_parents(const vox_bset *s, uint64_t *codes, uint8_t *masks) {
+  unsigned sh = 3 * (vox_brick_levels(s->depth) - 1);
+  size_t o = 0;
+  for (size_t i = 0; i < s->n; i++) {
+    uint64_t base = s->b[i].key << sh;
+    for (unsigned w = 0; w < 8; w++)
+      for (uint64_t m = s->b[i].m[w]; m;) {
+        unsigned k = (unsigned)__builtin_ctzll(m) >> 3;     /* byte of m */
+        codes[o] = base | (w << 3 | k);
+        masks[o++] = (uint8_t)(m >> 8 * k);
+        m &= ~(0xFFull << 8 * k);
+      }
+  }
+}
+
 /* Codes per XXH64_update call when hashing.  Default 512 (4 KiB of bytes);
 ** only the call overhead depends on it. */
 #define HASH_BATCH 512

@@ -33,7 +33,9 @@
 **      a valid Morton code of the scene's depth, each reported occupied by
 **      vox_scene_contains();
 **   3. the codes hash to vox_scene_hash() (the stored hash, which the
-**      reader compared with its own).
+**      reader compared with its own);
+**   4. vox_scene_parents() lists exactly the codes' distinct parents, in
+**      order, each with the octants of its voxels.
 ** replay.c runs the same function over the committed corpus under ctest.
 */
 #include <math.h>
@@ -46,7 +48,7 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-/* Abort unless the accepted scene s keeps steps 1 to 3 above. */
+/* Abort unless the accepted scene s keeps steps 1 to 4 above. */
 static void check_scene(const vox_scene *s) {
   unsigned D = vox_scene_depth(s);
   double origin[3], edge;
@@ -64,6 +66,20 @@ static void check_scene(const vox_scene *s) {
     if (!vox_scene_contains(s, x, y, z)) abort();
   }
   if (vox_hash_codes(codes, n) != vox_scene_hash(s)) abort();                /* 3 */
+  uint64_t *par = NULL;                                                      /* 4 */
+  uint8_t *pm = NULL;
+  size_t np = 0, k = 0;
+  if (vox_scene_parents(s, &par, &pm, &np) != VOX_OK) abort();
+  for (size_t i = 0; i < n; k++) {
+    unsigned m = 0;
+    size_t j = i;
+    for (; j < n && codes[j] >> 3 == codes[i] >> 3; j++) m |= 1u << (codes[j] & 7);
+    if (k >= np || par[k] != codes[i] >> 3 || pm[k] != m) abort();
+    i = j;
+  }
+  if (k != np) abort();
+  free(par);
+  free(pm);
   free(codes);
 }
 
