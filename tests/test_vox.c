@@ -284,6 +284,30 @@ static void test_tables(void) {
     T_EQ_U64(vox_local[p], code & 511);
     T_EQ_U64(vox_unlocal[vox_local[p]], p);
   }
+  /* vox_brick_or_xyz against setting each voxel of OpenVDB's leaf order
+  ** (bit y << 3 | z of word x) through the Morton code: single voxels,
+  ** random blocks of every density, a full block, and OR into bits set. */
+  int bad = 0;
+  for (int t = 0; t < 2000; t++) {
+    uint64_t w[8], m[8], want[8];
+    for (int k = 0; k < 8; k++) {
+      unsigned dens = (unsigned)t % 7;
+      w[k] = t < 512 ? (k == t >> 6 ? 1ull << (t & 63) : 0) : t_rand64();
+      for (unsigned d = 0; d < dens && t >= 512; d++) w[k] &= t_rand64();
+      if (t == 1999) w[k] = ~0ull;
+      m[k] = want[k] = t & 1 ? t_rand64() & t_rand64() : 0;
+    }
+    for (uint32_t x = 0; x < 8; x++)
+      for (uint32_t y = 0; y < 8; y++)
+        for (uint32_t z = 0; z < 8; z++)
+          if (w[x] >> (y << 3 | z) & 1) {
+            uint64_t b = fmt_morton_encode(x, y, z, 3) & 511;
+            want[b >> 6] |= 1ull << (b & 63);
+          }
+    vox_brick_or_xyz(m, w);
+    bad += memcmp(m, want, sizeof m) != 0;
+  }
+  T_EQ_INT(bad, 0);
 }
 
 static void test_hash(void) {

@@ -57,6 +57,10 @@ extern uint16_t vox_local[512];
 /* Inverse: the (x | y << 3 | z << 6) position of local index b. */
 extern uint16_t vox_unlocal[512];
 void vox_tables_init(void);   /* idempotent and thread-safe */
+/* OR into a brick's mask m the 8x8x8 block w given in OpenVDB's leaf
+** order (bit y << 3 | z of word x is voxel (x, y, z)): the same bits as
+** setting each voxel through vox_local, without a pass per voxel. */
+void vox_brick_or_xyz(uint64_t m[8], const uint64_t w[8]);
 
 /* A sorted set of bricks with unique keys and nonzero masks. */
 typedef struct vox_bset {

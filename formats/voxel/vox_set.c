@@ -43,6 +43,34 @@ static void tables_build(void) {
 
 void vox_tables_init(void) { pthread_once(&tables_once, tables_build); }
 
+/* A block in OpenVDB's leaf order into a brick, a byte at a time.  Byte y
+** of word x holds the voxels (x, y, 0..7); in the brick, voxel (x, y, z)
+** is local bit x0 | y0<<1 | z0<<2 | x1<<3 | y1<<4 | z1<<5 | x2<<6 | y2<<7 |
+** z2<<8 (bit k of c is c_k), i.e. bit (x0 | y0<<1 | x1<<3 | y1<<4) + z0*4 +
+** z1*32 of word x2 | y2<<1 | z2<<2.  So the byte's low nibble (z2 = 0)
+** and high nibble (z2 = 1) each land in one word, spread to the offsets
+** 0, 4, 32 and 36 and shifted by the (x, y) part (at most 27, so the
+** spread stays inside the word). */
+static uint64_t nibble_spread(unsigned n) {
+  return (uint64_t)(n & 1) | (uint64_t)(n >> 1 & 1) << 4 | (uint64_t)(n >> 2 & 1) << 32 |
+         (uint64_t)(n >> 3 & 1) << 36;
+}
+
+void vox_brick_or_xyz(uint64_t m[8], const uint64_t w[8]) {
+  for (unsigned x = 0; x < 8; x++) {
+    const uint64_t wx = w[x];
+    if (!wx) continue;
+    for (unsigned y = 0; y < 8; y++) {
+      const unsigned v = (unsigned)(wx >> 8 * y) & 0xFF;
+      if (!v) continue;
+      const unsigned sh = (x & 1) | (y & 1) << 1 | (x >> 1 & 1) << 3 | (y >> 1 & 1) << 4;
+      const unsigned wi = (x >> 2) | (y >> 2) << 1;
+      m[wi] |= nibble_spread(v & 15) << sh;
+      m[wi | 4] |= nibble_spread(v >> 4) << sh;
+    }
+  }
+}
+
 /* ------------------------------------------------------------------------ */
 /* 2. Brick hash tables                                                     */
 /* ------------------------------------------------------------------------ */

@@ -556,28 +556,22 @@ vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *has
     if (o.x() < 0 || o.y() < 0 || o.z() < 0 || o.x() >= N || o.y() >= N || o.z() >= N)
       return vox_fail(err, VOX_E_FORMAT, "active voxel near (%d, %d, %d) outside [0, %lld)^3",
                       o.x(), o.y(), o.z(), (long long)N);
-    vox_brick *b = NULL;
-    if (lb == 3) {
-      b = vox_btab_get(&tab, fmt_morton_encode((uint32_t)o.x() >> 3, (uint32_t)o.y() >> 3,
-                                               (uint32_t)o.z() >> 3, D - 3));
+    if (lb == 3) {                  /* the leaf is one brick, word by word */
+      vox_brick *b = vox_btab_get(&tab, fmt_morton_encode((uint32_t)o.x() >> 3, (uint32_t)o.y() >> 3,
+                                                          (uint32_t)o.z() >> 3, D - 3));
       if (!b) return vox_fail(err, VOX_E_NOMEM, "brick table");
-    }
-    if (lb == 3 && mask.isOn()) {   /* full leaf: full brick */
-      for (unsigned w = 0; w < 8; w++) b->m[w] = ~0ull;
+      uint64_t w[8];
+      for (unsigned k = 0; k < 8; k++) w[k] = mask.template getWord<openvdb::Index64>(k);
+      vox_brick_or_xyz(b->m, w);
       continue;
     }
-    for (auto v = mask.beginOn(); v; ++v) {
+    for (auto v = mask.beginOn(); v; ++v) {   /* depth < 3: voxel by voxel */
       unsigned off = v.pos();
       unsigned x = off >> 6, y = off >> 3 & 7, z = off & 7;
-      if (lb == 3) {
-        unsigned bit = vox_local[x | y << 3 | z << 6];
-        b->m[bit >> 6] |= 1ull << (bit & 63);
-      } else {
-        if (x >= N || y >= N || z >= N)
-          return vox_fail(err, VOX_E_FORMAT, "active voxel (%u, %u, %u) outside [0, %lld)^3",
-                          x, y, z, (long long)N);
-        if (vox_btab_set(&tab, x, y, z)) return vox_fail(err, VOX_E_NOMEM, "brick table");
-      }
+      if (x >= N || y >= N || z >= N)
+        return vox_fail(err, VOX_E_FORMAT, "active voxel (%u, %u, %u) outside [0, %lld)^3",
+                        x, y, z, (long long)N);
+      if (vox_btab_set(&tab, x, y, z)) return vox_fail(err, VOX_E_NOMEM, "brick table");
     }
   }
   if (tree.activeTileCount() > 0) {
