@@ -21,6 +21,9 @@
 **   4. The node-access trace (formats/trace_container.md for the container
 **      layer, formats/trace_records.md for the record layer): the header
 **      struct, the streaming writer and the validating reader.
+**   5. Big arrays: fmt_huge_alloc(), which every module's large buffers
+**      come from (in a VM a 4 KB page fault costs several microseconds,
+**      so first touches of tens of megabytes in small pages are dear).
 **
 ** Nothing in this module prints or exits.  Opaque handles come in
 ** create/free pairs and every free accepts NULL.
@@ -348,6 +351,18 @@ fmt_status fmt_tr_decode_all(fmt_trace_reader *r, unsigned threads,
 /* Decode every chunk and check it against the index and the footer totals
 ** (per-unit rays, hits and per-depth accesses). */
 fmt_status fmt_tr_verify(fmt_trace_reader *r, unsigned threads, fmt_error *err);
+
+/* ------------------------------------------------------------------------ */
+/* 5. Big arrays                                                            */
+/* ------------------------------------------------------------------------ */
+
+/* malloc(bytes), but a block of 1 MB (FMT_HUGE_BYTES) or more starts on a
+** huge page boundary, is rounded up to whole 2 MB huge pages and is
+** advised for transparent huge pages: madvise can only give huge pages to
+** the whole aligned 2 MB ranges of a block, and malloc's large blocks
+** start just past one.  Not zeroed.  Free it with free().  NULL when out
+** of memory. */
+void *fmt_huge_alloc(size_t bytes);
 
 #ifdef __cplusplus
 }

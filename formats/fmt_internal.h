@@ -5,9 +5,9 @@
 ** is included only by the .c files of formats/ and by white-box tests.  It holds:
 **
 **   1. fmt_seterr(), the one way library code fills an fmt_error,
-**      fmt_grow(), the one growable-array helper, and fmt_advise_huge()
-**      with fmt_huge_alloc(), the one place that asks for transparent huge
-**      pages.
+**      fmt_grow(), the one growable-array helper, and fmt_advise_huge(),
+**      which with fmt_huge_alloc() (fmt.h part 5) is the one place that
+**      asks for transparent huge pages.
 **   2. Test hooks: globals that a test may set to force a rarely taken path.
 */
 #ifndef OCTRACE_FMT_INTERNAL_H
@@ -39,13 +39,6 @@ fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem);
 ** a VM a 4 KB page fault is dear.  Only advice: errors are ignored, and
 ** THP set to "never" makes it a no-op. */
 void fmt_advise_huge(void *p, size_t bytes);
-
-/* malloc(bytes), but a block of FMT_HUGE_BYTES or more starts on a huge
-** page boundary and is rounded up to whole huge pages, then advised
-** (fmt_advise_huge): madvise can only give huge pages to the whole aligned
-** 2 MB ranges of a block, and malloc's large blocks start just past one.
-** Free it with free().  NULL when out of memory. */
-void *fmt_huge_alloc(size_t bytes);
 
 /* 2. Test hooks.  Not thread safe; only tests write them. */
 

@@ -74,10 +74,11 @@ static tg_status build_levels(tg_svo *s, int top, const uint64_t *below, size_t 
     for (size_t i = 0; i < nb; i++)
       if (i == 0 || (below[i] >> 3) != (below[i - 1] >> 3)) np++;
     s->count[d] = np;
-    s->code[d] = malloc((np ? np : 1) * sizeof *s->code[d]);
-    s->mask[d] = calloc(np ? np : 1, 1);
-    if (d < (int)s->depth - 1) s->first[d] = malloc((np ? np : 1) * sizeof *s->first[d]);
+    s->code[d] = fmt_huge_alloc((np ? np : 1) * sizeof *s->code[d]);
+    s->mask[d] = fmt_huge_alloc(np ? np : 1);
+    if (d < (int)s->depth - 1) s->first[d] = fmt_huge_alloc((np ? np : 1) * sizeof *s->first[d]);
     if (!s->code[d] || !s->mask[d] || (d < (int)s->depth - 1 && !s->first[d])) return TG_E_NOMEM;
+    memset(s->mask[d], 0, np ? np : 1);
     size_t j = (size_t)-1;
     for (size_t i = 0; i < nb; i++) {
       uint64_t p = below[i] >> 3;
@@ -155,7 +156,7 @@ tg_status tg_svo_build_parents(const uint64_t *parents, const uint8_t *masks, si
   s->voxels = voxels;
   const unsigned top = depth - 1;                                     /* 2 */
   s->count[top] = n;
-  s->mask[top] = malloc(n ? n : 1);
+  s->mask[top] = fmt_huge_alloc(n ? n : 1);
   if (!s->mask[top]) {
     tg_svo_free(s);
     return TG_E_NOMEM;

@@ -266,7 +266,7 @@ vox_status vox_scene_codes(const vox_scene *s, uint64_t **codes, size_t *n) {
   *n = 0;
   if (s->count == 0) return VOX_OK;
   if (s->count > SIZE_MAX / sizeof **codes) return VOX_E_NOMEM;
-  uint64_t *c = malloc((size_t)s->count * sizeof *c);
+  uint64_t *c = fmt_huge_alloc((size_t)s->count * sizeof *c);
   if (!c) return VOX_E_NOMEM;
   vox_bset_codes(&s->set, c);
   *codes = c;
@@ -281,8 +281,8 @@ vox_status vox_scene_parents(const vox_scene *s, uint64_t **codes, uint8_t **mas
   size_t np = vox_bset_parent_count(&s->set);
   if (np == 0) return VOX_OK;
   if (np > SIZE_MAX / sizeof **codes) return VOX_E_NOMEM;
-  uint64_t *c = malloc(np * sizeof *c);
-  uint8_t *m = malloc(np);
+  uint64_t *c = fmt_huge_alloc(np * sizeof *c);
+  uint8_t *m = fmt_huge_alloc(np);
   if (!c || !m) {
     free(c);
     free(m);

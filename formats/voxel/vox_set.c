@@ -109,13 +109,14 @@ void vox_btab_free(vox_btab *t) {
 /* Double the slot array and reinsert every brick. */
 static int btab_grow(vox_btab *t) {
   size_t slots = (t->mask + 1) * 2;
-  uint64_t *keys = calloc(slots, sizeof *keys);
-  uint32_t *idx = malloc(slots * sizeof *idx);
+  uint64_t *keys = fmt_huge_alloc(slots * sizeof *keys);
+  uint32_t *idx = fmt_huge_alloc(slots * sizeof *idx);
   if (!keys || !idx) {
     free(keys);
     free(idx);
     return 0;
   }
+  memset(keys, 0, slots * sizeof *keys);
   for (size_t i = 0; i < t->n; i++) {
     size_t s = slot_of(t->b[i].key, slots - 1);
     while (keys[s]) s = (s + 1) & (slots - 1);
@@ -145,8 +146,10 @@ vox_brick *vox_btab_get(vox_btab *t, uint64_t key) {
   if (t->n == t->cap) {
     size_t cap = t->cap ? t->cap * 2 : 1024;
     if (cap > UINT32_MAX) return NULL;
-    vox_brick *b = realloc(t->b, cap * sizeof *b);
+    vox_brick *b = fmt_huge_alloc(cap * sizeof *b);   /* realloc would lose the huge pages */
     if (!b) return NULL;
+    if (t->n) memcpy(b, t->b, t->n * sizeof *b);
+    free(t->b);
     t->b = b;
     t->cap = cap;
   }
@@ -229,12 +232,12 @@ vox_status vox_bset_from_tabs(vox_btab *const *tabs, size_t k, unsigned depth,
   if (total > UINT32_MAX) return VOX_E_NOMEM;
 
   /* 1. */
-  uint64_t *keys = malloc(total * sizeof *keys);
-  uint64_t *ktmp = malloc(total * sizeof *ktmp);
-  uint32_t *ix = malloc(total * sizeof *ix);
-  uint32_t *itmp = malloc(total * sizeof *itmp);
-  const vox_brick **src = malloc(total * sizeof *src);
-  vox_brick *b = malloc(total * sizeof *b);
+  uint64_t *keys = fmt_huge_alloc(total * sizeof *keys);
+  uint64_t *ktmp = fmt_huge_alloc(total * sizeof *ktmp);
+  uint32_t *ix = fmt_huge_alloc(total * sizeof *ix);
+  uint32_t *itmp = fmt_huge_alloc(total * sizeof *itmp);
+  const vox_brick **src = fmt_huge_alloc(total * sizeof *src);
+  vox_brick *b = fmt_huge_alloc(total * sizeof *b);
   if (!keys || !ktmp || !ix || !itmp || !src || !b) {
     free(keys); free(ktmp); free(ix); free(itmp); free(src); free(b);
     return VOX_E_NOMEM;
