@@ -15,14 +15,15 @@
 **
 ** Sorted levels make the build a single bottom-up pass over the sorted voxel
 ** codes (each level is the distinct parents of the one below, in order), and
-** make first[] a prefix sum of popcounts.  The pass can also start one level
-** up, from the voxels' parents with their masks (tg_svo_build_parents):
-** a scene's bricks give those directly, a quarter of the entries or fewer,
-** and the build from a scene then never lists its voxels.  Memory is 5 bytes per internal
-** node (4 for the level D-1 nodes' absent first[] aside).  The node codes,
-** needed only while building, are freed at the end of the build; the
-** model's descriptor of a node is found by walking down from the root, one
-** mask test and one rank per level (tg_svo_descriptor()).
+** make first[] a prefix sum of popcounts.  The pass can also start one
+** level up, from the voxels' parents with their masks
+** (tg_svo_build_parents): a scene's bricks give those directly, a quarter
+** of the entries or fewer, so a build from a scene never lists its voxels.
+** Memory is 5 bytes per internal node (4 for the level D-1 nodes' absent
+** first[] aside).  The node codes, needed only while building, are freed
+** at the end of the build; the model's descriptor of a node is found by
+** walking down from the root, one mask test and one rank per level
+** (tg_svo_descriptor()).
 */
 #include <assert.h>
 #include <stdlib.h>
@@ -148,7 +149,7 @@ tg_status tg_svo_build_parents(const uint64_t *parents, const uint8_t *masks, si
     if (!fmt_morton_valid(parents[i]) || fmt_morton_depth(parents[i]) != depth - 1 ||
         (i && parents[i] <= parents[i - 1]) || masks[i] == 0)
       return TG_E_ARG;
-    voxels += (uint64_t)__builtin_popcount(masks[i]);
+    voxels += tg_pop8[masks[i]];
   }
   tg_svo *s = calloc(1, sizeof *s);
   if (!s) return TG_E_NOMEM;
