@@ -94,7 +94,7 @@ void *fmt_huge_alloc(size_t bytes) {
   return p;
 }
 
-fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
+fmt_status fmt_grow_to(void **p, size_t *cap, size_t need, size_t elem) {
   if (*cap >= need) return FMT_OK;
   size_t c = *cap ? *cap : 16;
   while (c < need) c *= 2;

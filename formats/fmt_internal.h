@@ -31,7 +31,13 @@ fmt_status fmt_seterr(fmt_error *err, fmt_status st, int64_t offset,
 ** least need items: doubling, so appends are amortized O(1); a block of
 ** FMT_HUGE_BYTES or more comes from fmt_huge_alloc (the old items copied).
 ** Returns FMT_E_NOMEM, leaving *p as it was, when allocation fails. */
-fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem);
+fmt_status fmt_grow_to(void **p, size_t *cap, size_t need, size_t elem);
+/* The test is inline: the record encoder and the trace writer ask once or
+** twice per ray, and the call alone took 2% of the samples of a traced
+** tracegen run (perf, bunny depth 10 at 1920x1080). */
+static inline fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
+  return *cap >= need ? FMT_OK : fmt_grow_to(p, cap, need, elem);
+}
 
 /* Advise transparent huge pages for the whole 4 KB pages of [p, p + bytes)
 ** when bytes is at least FMT_HUGE_BYTES (container.c): buffers that large
