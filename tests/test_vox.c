@@ -920,6 +920,28 @@ static void test_reader_errors(void) {
     memcpy(buf + 8, save, 4);
     expect_open_msg(bad, VOX_E_FORMAT, k ? "format version 0 (" : "format version 223 (", "old file format");
   }
+  /* A grid descriptor whose type name, or instance parent name, claims
+  ** 1.9 GB: refused from its length by the pre-check (vox_scene.c), before
+  ** OpenVDB sizes a string by it. */
+  for (int k = 0; k < 2 && n > 0; k++) {
+    static const char dkey[] = "\6\0\0\0voxels\17\0\0\0Tree_bool_5_4_3";
+    unsigned char *at = memmem(buf, n, dkey, sizeof dkey - 1);
+    if (!T_CHECK(at != NULL)) continue;
+    at += k ? sizeof dkey - 1 : 10;               /* the length to damage */
+    unsigned char save[4];
+    memcpy(save, at, 4);
+    memcpy(at, "\0\0\0\163", 4);                  /* 0x73000000 */
+    FILE *g = fopen(bad, "wb");
+    if (g) fwrite(buf, 1, n, g), fclose(g);
+    memcpy(at, save, 4);
+    expect_open_msg(bad, VOX_E_FORMAT, "truncated OpenVDB file (grid descriptor at byte",
+                    k ? "instance parent name length" : "type name length");
+  }
+  /* A file whose header the pre-check and OpenVDB read one byte apart
+  ** (the VDB fuzz target's find), so that only the adapter's own check of
+  ** each descriptor, at OpenVDB's position, stops the 1.9 GB string. */
+  expect_open_msg(OCTRACE_FUZZ_CORPUS "/vdb/oom-descriptor-length", VOX_E_FORMAT,
+                  "grid descriptor: 1929379840 bytes at byte 99", "descriptor past the file");
   /* A damaged grid: one bit flipped in its topology (the first byte
   ** after the transform's 144 bytes), in its leaf buffers (the last byte
   ** of the file), or in the grid_hash digits, is caught by the grid hash

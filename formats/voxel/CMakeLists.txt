@@ -64,7 +64,8 @@ add_executable(test_vox
   ${OCTRACE_VOX_TESTDIR}/lsan_openvdb.c)
 target_include_directories(test_vox PRIVATE ${OCTRACE_VOX_TESTDIR})
 target_compile_definitions(test_vox PRIVATE
-  OCTRACE_TESTDATA="${OCTRACE_VOX_TESTDIR}" OCTRACE_BINDIR="${CMAKE_BINARY_DIR}/bin")
+  OCTRACE_TESTDATA="${OCTRACE_VOX_TESTDIR}" OCTRACE_BINDIR="${CMAKE_BINARY_DIR}/bin"
+  OCTRACE_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/tests/fuzz/corpus")
 target_link_libraries(test_vox PRIVATE octrace_vox octrace_warnings CGAL::CGAL
   octrace_openvdb PkgConfig::XXHASH m)
 set_target_properties(test_vox PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

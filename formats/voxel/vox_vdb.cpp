@@ -150,9 +150,9 @@ struct GridInfo {
 **   1. the header, then the stream tagged with the file's format version,
 **      library version and compression, as io::File::open tags its own;
 **   2. the file metadata (checked, read, dropped) and every grid
-**      descriptor, skipping each grid (a file without grid offsets, which
-**      no octrace writer makes, is refused: its grids cannot be checked
-**      before OpenVDB reads them);
+**      descriptor (checked, read), skipping each grid (a file without
+**      grid offsets, which no octrace writer makes, is refused: its grids
+**      cannot be checked before OpenVDB reads them);
 **   3. the first grid whose name is `name` (a null pointer when none): its
 **      header (compression flags, metadata, transform type name) is
 **      checked, its scene version must be SCENE_VERSION and its bytes must
@@ -224,6 +224,7 @@ private:
     const int32_t n = readGridCount(is);
     for (int32_t i = 0; i < n; i++) {
       openvdb::io::GridDescriptor gd;
+      check_descriptor(is, size_);
       gd.read(is);
       gd.seekToEnd(is);
       grids_.push_back(gd);
@@ -349,6 +350,22 @@ private:
       }
       is.seekg(len, std::ios_base::cur);
     }
+  }
+  /* Check the grid descriptor at the stream's position as
+  ** GridDescriptor::read reads it (the unique name, the type name and, from
+  ** file format 223 on, the instance parent's name, each a uint32 length
+  ** and its bytes; then three int64 offsets) against end, and go back:
+  ** OpenVDB sizes each name's string from its length before it reads a
+  ** byte of it (the VDB fuzz target found a 1.3 KB file that asked for
+  ** 1.9 GB there). */
+  void check_descriptor(std::istream &is, uint64_t end) const {
+    const std::streampos start = is.tellg();
+    field(is, end, "grid descriptor", nullptr);
+    field(is, end, "grid descriptor", nullptr);
+    if (fileVersion() >= openvdb::OPENVDB_FILE_VERSION_GRID_INSTANCING)
+      field(is, end, "grid descriptor", nullptr);
+    need(is, end, 24, "grid descriptor");
+    is.seekg(start);
   }
   /* Check the grid header at the stream's position (Archive::readGrid's
   ** order: compression flags, metadata, transform) against end, and go
