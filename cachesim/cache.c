@@ -24,7 +24,7 @@ static int is_pow2(uint64_t x) { return x && !(x & (x - 1)); }
 ** ways for tree-PLRU). */
 cs_status cs_cache_check(const cs_level_cfg *l) {
   if (cs_level_check(l, NULL) != CS_OK || l->kind != CS_KIND_CACHE) return CS_E_GEOMETRY;
-  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  const cs_policy_ops *ops = cs_level_policy(l);
   uint64_t sets = cs_level_sets(l);
   uint64_t ways = l->lines / sets;
   if ((ops->flags & CS_POL_POW2_WAYS) && !is_pow2(ways)) return CS_E_GEOMETRY;
@@ -36,7 +36,7 @@ cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
   *out = NULL;
   cs_status st = cs_cache_check(l);                                    /* 1 */
   if (st) return st;
-  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  const cs_policy_ops *ops = cs_level_policy(l);
   uint64_t sets = cs_level_sets(l);
   uint64_t ways = l->lines / sets;
   cs_cache *c = calloc(1, sizeof *c);                                  /* 2 */

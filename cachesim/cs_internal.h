@@ -196,6 +196,12 @@ struct cs_policy_ops {
   int (*access)(cs_cache *c, uint64_t line);
 };
 
+/* A level's policy: its own, or the registry's first (LRU) when the config
+** left it unset. */
+static inline const cs_policy_ops *cs_level_policy(const cs_level_cfg *l) {
+  return l->policy ? l->policy : cs_policy_at(0);
+}
+
 /* Create a cache of the level's geometry and policy (ops from l, or LRU). */
 cs_status cs_cache_check(const cs_level_cfg *l);
 cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out);

@@ -395,6 +395,13 @@ static int lru_equivalent(const cs_policy_ops *ops, uint64_t ways) {
          (ways == 2 && (ops->flags & CS_POL_LRU_AT_2));
 }
 
+/* What --explain adds after the policy's name when lru_equivalent() let a
+** policy other than LRU take LRU's shortcuts. */
+static const char *lru_note(const cs_policy_ops *ops, uint64_t ways) {
+  if (ops->flags & CS_POL_LRU_STACK) return "";
+  return ways == 1 ? " (one way: the same misses as LRU)" : " (two ways: the same misses as LRU)";
+}
+
 /* Twins.  Two (config, level) pairs that put the same cache on the same
 ** stream have the same outcome: the later one shares the consumer of the
 ** earlier one (a sweep that varies one depth repeats the caches of every
@@ -404,13 +411,11 @@ static int lru_equivalent(const cs_policy_ops *ops, uint64_t ways) {
 ** key hashes those with the stream; a key found with another cache behind
 ** it (a hash collision) just gets no twin. */
 static int same_cache(const cs_level_cfg *a, const cs_level_cfg *b) {
-  const cs_policy_ops *pa = a->policy ? a->policy : cs_policy_at(0);
-  const cs_policy_ops *pb = b->policy ? b->policy : cs_policy_at(0);
   return a->kind == b->kind && a->lines == b->lines && cs_level_sets(a) == cs_level_sets(b) &&
-         pa == pb && a->line_nodes == b->line_nodes && a->index == b->index && a->seed == b->seed;
+         cs_level_policy(a) == cs_level_policy(b) && a->line_nodes == b->line_nodes && a->index == b->index && a->seed == b->seed;
 }
 static uint64_t cache_key(long stream_index, const cs_level_cfg *l) {
-  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  const cs_policy_ops *ops = cs_level_policy(l);
   const uint64_t field[] = {(uint64_t)stream_index, (uint64_t)l->kind, l->lines,
                             cs_level_sets(l), (uint64_t)(uintptr_t)ops, /* one run's map */
                             (uint64_t)l->line_nodes << 8 | (uint64_t)l->index, l->seed};
@@ -462,7 +467,7 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   }
   (void)cname;
   uint64_t sets = cs_level_sets(l);
-  const cs_policy_ops *ops = l->policy ? l->policy : cs_policy_at(0);
+  const cs_policy_ops *ops = cs_level_policy(l);
   if (R->opts->analytic && (ops->flags & CS_POL_FILLS_FIRST)) {       /* 4 */
     int fits = 0;
     char why[96] = "";
@@ -538,10 +543,7 @@ static cs_status plan_level(runner *R, size_t ci, int level, cs_diag *diag) {
   if (how == CS_HOW_CURVE)
     return push_explain(run, ci, level, d->how, "%s: fully associative %s%s, read off the "
                         "stack-distance histogram computed for the 3C split%s", lv, ops->name,
-                        (ops->flags & CS_POL_LRU_STACK) ? ""
-                        : l->lines == 1 ? " (one way: the same misses as LRU)"
-                                        : " (two ways: the same misses as LRU)",
-                        sampled ? ", on a spatial sample" : "");
+                        lru_note(ops, l->lines), sampled ? ", on a spatial sample" : "");
   if (sampled)
     return push_explain(run, ci, level, d->how, "%s: sampled at rate %g (footprint >= %" PRIu64
                         "), simulated as %" PRIu64 " sets x %" PRIu64 " ways, %s, %u-node lines",
@@ -575,12 +577,10 @@ static cs_status group_aa(runner *R) {
     cs_explain *e = &R->run->explain[c->explain];
     char lv[16];
     snprintf(lv, sizeof lv, c->level < 0 ? "unified" : "depth %d", c->level);
-    const cs_policy_ops *ops = c->cfg.policy ? c->cfg.policy : cs_policy_at(0);
-    const int lru = (ops->flags & CS_POL_LRU_STACK) != 0;
+    const cs_policy_ops *ops = cs_level_policy(&c->cfg);
     snprintf(e->why, sizeof e->why, "%s: %s%s, %" PRIu64 " sets x %u ways, read off the "
              "all-associativity pass shared by %u levels of this stream", lv, ops->name,
-             lru ? "" : w == 1 ? " (one way: the same misses as LRU)"
-             : " (two ways: the same misses as LRU)", sets, w, s->aa_users);
+             lru_note(ops, w), sets, w, s->aa_users);
   }
   for (size_t i = 0; i < R->nstreams; i++) R->streams[i].need_next = 0;
   for (size_t i = 0; i < R->ncons; i++) {
