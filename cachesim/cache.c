@@ -50,7 +50,6 @@ cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
   c->rng = l->seed;
   uint64_t slots = sets * ways;
   size_t set_bytes = ops->set_state * ((ops->flags & CS_POL_SET_PER_WAY) ? ways : 1);
-  if (set_bytes < sizeof(uint32_t)) set_bytes = sizeof(uint32_t);  /* packed.inc */
   c->set_bytes = set_bytes;
   c->tag = malloc(slots * sizeof *c->tag);
   c->fill = calloc(sets, sizeof *c->fill);

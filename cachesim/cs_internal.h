@@ -147,8 +147,7 @@ typedef struct cs_cache {
   uint8_t *line_state;           /* [sets * ways * ops->line_state] */
   uint8_t *set_state;            /* [sets * set_bytes] */
   size_t set_bytes;              /* set_state bytes a set: ops->set_state,
-                                    times ways for CS_POL_SET_PER_WAY, and
-                                    at least 4 (packed.inc's word) */
+                                    times ways for CS_POL_SET_PER_WAY */
   uint8_t *cache_state;          /* [ops->cache_state] */
   cs_map *where;                 /* line -> slot, when ways > CS_LINEAR_WAYS */
   uint64_t *fill;                /* [sets] valid ways of each set */

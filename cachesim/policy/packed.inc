@@ -13,8 +13,8 @@
 **   pk_fill(c, set, w, way, W)   the missing line was just put in `way`;
 **
 ** where *w is the set's 32-bit word (the first 4 bytes of its set_state,
-** which cache.c makes at least that long; the policy owns bits 0-15, this
-** file bits 16-23) and W the way count, a constant in
+** so the policy's ops must give a set at least 4 bytes; the policy owns
+** bits 0-15, this file bits 16-23) and W the way count, a constant in
 ** each instance.  Then it includes this file, which defines pol_run and
 ** pol_access: sets of at most CS_PACKED_WAYS ways go through the packed
 ** loop, larger ones through the engine.  Both follow the engine's steps, in
@@ -46,6 +46,7 @@
 #define CS_PACKED_WAYS 8
 
 static inline uint32_t *pk_word(cs_cache *c, uint64_t set) {
+  assert(c->set_bytes >= sizeof(uint32_t));
   return (uint32_t *)(void *)(c->set_state + set * c->set_bytes);
 }
 
