@@ -412,7 +412,8 @@ static const char *lru_note(const cs_policy_ops *ops, uint64_t ways) {
 ** it (a hash collision) just gets no twin. */
 static int same_cache(const cs_level_cfg *a, const cs_level_cfg *b) {
   return a->kind == b->kind && a->lines == b->lines && cs_level_sets(a) == cs_level_sets(b) &&
-         cs_level_policy(a) == cs_level_policy(b) && a->line_nodes == b->line_nodes && a->index == b->index && a->seed == b->seed;
+         cs_level_policy(a) == cs_level_policy(b) && a->line_nodes == b->line_nodes &&
+         a->index == b->index && a->seed == b->seed;
 }
 static uint64_t cache_key(long stream_index, const cs_level_cfg *l) {
   const cs_policy_ops *ops = cs_level_policy(l);

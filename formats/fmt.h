@@ -21,9 +21,10 @@
 **   4. The node-access trace (formats/trace_container.md for the container
 **      layer, formats/trace_records.md for the record layer): the header
 **      struct, the streaming writer and the validating reader.
-**   5. Big arrays: fmt_huge_alloc(), which every module's large buffers
-**      come from (in a VM a 4 KB page fault costs several microseconds,
-**      so first touches of tens of megabytes in small pages are dear).
+**   5. Big arrays: fmt_huge_alloc() and the growable-array helper
+**      fmt_grow(), which every module's large buffers come from (in a VM
+**      a 4 KB page fault costs several microseconds, so first touches of
+**      tens of megabytes in small pages are dear).
 **
 ** Nothing in this module prints or exits.  Opaque handles come in
 ** create/free pairs and every free accepts NULL.
@@ -363,6 +364,18 @@ fmt_status fmt_tr_verify(fmt_trace_reader *r, unsigned threads, fmt_error *err);
 ** start just past one.  Not zeroed.  Free it with free().  NULL when out
 ** of memory. */
 void *fmt_huge_alloc(size_t bytes);
+
+/* Grow *p (an array of elem-byte items with *cap allocated) to hold at
+** least need items: doubling, so appends are amortized O(1); a block of
+** FMT_HUGE_BYTES or more comes from fmt_huge_alloc (the old items copied).
+** Returns FMT_E_NOMEM, leaving *p as it was, when allocation fails. */
+fmt_status fmt_grow_to(void **p, size_t *cap, size_t need, size_t elem);
+/* The test is inline: the record encoder and the trace writer ask once or
+** twice per ray, and the call alone took 2% of the samples of a traced
+** tracegen run (perf, bunny depth 10 at 1920x1080). */
+static inline fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
+  return *cap >= need ? FMT_OK : fmt_grow_to(p, cap, need, elem);
+}
 
 #ifdef __cplusplus
 }

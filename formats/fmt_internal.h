@@ -4,10 +4,9 @@
 ** Nothing here is part of the public interface (that is fmt.h).  The header
 ** is included only by the .c files of formats/ and by white-box tests.  It holds:
 **
-**   1. fmt_seterr(), the one way library code fills an fmt_error,
-**      fmt_grow(), the one growable-array helper, and fmt_advise_huge(),
-**      which with fmt_huge_alloc() (fmt.h part 5) is the one place that
-**      asks for transparent huge pages.
+**   1. fmt_seterr(), the one way library code fills an fmt_error, and
+**      fmt_advise_huge(), which with fmt_huge_alloc() and fmt_grow() (fmt.h
+**      part 5) is the one place that asks for transparent huge pages.
 **   2. Test hooks: globals that a test may set to force a rarely taken path.
 */
 #ifndef OCTRACE_FMT_INTERNAL_H
@@ -26,18 +25,6 @@
 ** status sys_errno is 0.  errno itself is left unchanged. */
 fmt_status fmt_seterr(fmt_error *err, fmt_status st, int64_t offset,
                       int64_t chunk, const char *what);
-
-/* Grow *p (an array of elem-byte items with *cap allocated) to hold at
-** least need items: doubling, so appends are amortized O(1); a block of
-** FMT_HUGE_BYTES or more comes from fmt_huge_alloc (the old items copied).
-** Returns FMT_E_NOMEM, leaving *p as it was, when allocation fails. */
-fmt_status fmt_grow_to(void **p, size_t *cap, size_t need, size_t elem);
-/* The test is inline: the record encoder and the trace writer ask once or
-** twice per ray, and the call alone took 2% of the samples of a traced
-** tracegen run (perf, bunny depth 10 at 1920x1080). */
-static inline fmt_status fmt_grow(void **p, size_t *cap, size_t need, size_t elem) {
-  return *cap >= need ? FMT_OK : fmt_grow_to(p, cap, need, elem);
-}
 
 /* Advise transparent huge pages for the whole 4 KB pages of [p, p + bytes)
 ** when bytes is at least FMT_HUGE_BYTES (container.c): buffers that large

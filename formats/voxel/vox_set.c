@@ -143,16 +143,8 @@ vox_brick *vox_btab_get(vox_btab *t, uint64_t key) {
     s = (s + 1) & t->mask;
   }
   /* Not found: append a brick, then insert (growing first if half full). */
-  if (t->n == t->cap) {
-    size_t cap = t->cap ? t->cap * 2 : 1024;
-    if (cap > UINT32_MAX) return NULL;
-    vox_brick *b = fmt_huge_alloc(cap * sizeof *b);   /* realloc would lose the huge pages */
-    if (!b) return NULL;
-    if (t->n) memcpy(b, t->b, t->n * sizeof *b);
-    free(t->b);
-    t->b = b;
-    t->cap = cap;
-  }
+  if (t->n == UINT32_MAX || fmt_grow((void **)&t->b, &t->cap, t->n + 1, sizeof *t->b))
+    return NULL;
   if ((t->n + 1) * 2 > t->mask + 1) {
     if (!btab_grow(t)) return NULL;
     s = slot_of(key, t->mask);

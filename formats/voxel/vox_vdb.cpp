@@ -574,8 +574,9 @@ vox_status decode(const char *path, vox_scene *s, uint64_t *count, uint64_t *has
       return vox_fail(err, VOX_E_FORMAT, "active voxel near (%d, %d, %d) outside [0, %lld)^3",
                       o.x(), o.y(), o.z(), (long long)N);
     if (lb == 3) {                  /* the leaf is one brick, word by word */
-      vox_brick *b = vox_btab_get(&tab, fmt_morton_encode((uint32_t)o.x() >> 3, (uint32_t)o.y() >> 3,
-                                                          (uint32_t)o.z() >> 3, D - 3));
+      const uint64_t key = fmt_morton_encode((uint32_t)o.x() >> 3, (uint32_t)o.y() >> 3,
+                                             (uint32_t)o.z() >> 3, D - 3);
+      vox_brick *b = vox_btab_get(&tab, key);
       if (!b) return vox_fail(err, VOX_E_NOMEM, "brick table");
       uint64_t w[8];
       for (unsigned k = 0; k < 8; k++) w[k] = mask.template getWord<openvdb::Index64>(k);
