@@ -67,7 +67,6 @@ static int fail(const char *what, const char *msg) {
   return 1;
 }
 
-/* thesis:4096 with 8 ways wherever a level has more than 8 lines. */
 /* thesis:4096 with 8 ways of policy p (NULL: LRU) wherever a level has
 ** more than 8 lines. */
 static int thesis8(cs_config *c, const cs_policy_ops *p) {
@@ -107,16 +106,10 @@ static int batch64(cs_config *v, int kind, unsigned deep) {
     for (int j = 0; j < 8; j++) {
       cs_config *c = &v[n++];
       cs_diag dg;
-      if (cs_preset("thesis:4096", c, &dg)) return -1;
+      if (kind == BATCH_DEEP ? thesis8(c, srrip) != 0 : cs_preset("thesis:4096", c, &dg) != CS_OK)
+        return -1;
       snprintf(c->name, sizeof c->name, "b%zu", n);
       if (kind == BATCH_DEEP) {
-        for (unsigned d = 0; d < CS_MAX_LEVELS; d++)
-          if (c->level[d].kind == CS_KIND_CACHE && c->level[d].lines > 8) {
-            c->level[d].ways = 8;
-            c->level[d].policy = srrip;
-          }
-        c->deflt.ways = 8;
-        c->deflt.policy = srrip;
         c->level[deep] = c->deflt;
         c->level[deep].lines = 512ull << k;
         c->level[deep].ways = 1u << j;
