@@ -921,7 +921,7 @@ static cs_status split_uncut(runner *R, const uint64_t *codes, size_t n, uint64_
   unsigned sh[64];
   for (unsigned z = 0; z < 64; z++) {
     unsigned d = (63 - z) / 3;
-    long si = (63 - z) % 3 == 0 && d < R->depth ? R->route[d][0] : -1;
+    long si = (63 - z) % 3 == 0 && d < R->depth && d < CS_MAX_LEVELS ? R->route[d][0] : -1;
     at[z] = from[z] = si >= 0 ? R->streams[si].buf : R->sink;
     sh[z] = si >= 0 && R->streams[si].line_nodes == 8 ? 3 : 0;
   }

@@ -255,7 +255,11 @@ static void check_solid_ref(const double *u, size_t nv, const uint32_t *tris, si
     int r = vref_inside_test(in, x + 0.5, y + 0.5, z + 0.5);
     if (r < 0) bad_boundary++;
     if (r == 1) {
-      if (n == cap) all = realloc(all, (cap *= 2) * sizeof *all);
+      if (n == cap) {
+        uint64_t *grown = realloc(all, (cap *= 2) * sizeof *all);
+        if (!T_CHECK(grown != NULL)) break;
+        all = grown;
+      }
       all[n++] = code;
     }
   }
