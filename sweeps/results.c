@@ -30,12 +30,13 @@
 #include <unistd.h>
 
 #include "fmt.h"
+#include "txt.h"
 
 sw_status sw_fail(sw_diag *diag, sw_status st, const char *fmt, ...) {
   if (diag) {
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(diag->msg, sizeof diag->msg, fmt, ap);
+    txt_vline(diag->msg, sizeof diag->msg, fmt, ap);
     va_end(ap);
     diag->status = st;
   }
