@@ -39,7 +39,6 @@
 */
 #include <errno.h>
 #include <inttypes.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,16 +60,9 @@ static void usage(FILE *f) {
         "       cachesim --policies\n", f);
 }
 
-static int die(int code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static int die(int code, const char *fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  fprintf(stderr, "%s: ", argv0);
-  vfprintf(stderr, fmt, ap);
-  fputc('\n', stderr);
-  va_end(ap);
-  return code;
-}
+/* An error line (fmt_cli_fail: one line, whatever the arguments hold),
+** then `code`. */
+#define die(code, ...) fmt_cli_fail((code), argv0, __VA_ARGS__)
 
 /* A growable list of configs. */
 typedef struct clist {

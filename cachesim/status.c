@@ -9,11 +9,10 @@
 **   cs_how_name()  the word for how a level's numbers were obtained, as it
 **                  appears in --explain and the JSON output;
 **   cs_fail()      (cs_internal.h) fills a cs_diag (one line: control
-**                  bytes of quoted text become '?', txt_vline) and
+**                  bytes of quoted text become '?', fmt_vline) and
 **                  returns the status.
 */
 #include "cs_internal.h"
-#include "txt.h"
 
 #include <stdio.h>
 
@@ -52,7 +51,7 @@ cs_status cs_fail(cs_diag *diag, cs_status st, const char *fmt, ...) {
   if (diag) {
     va_list ap;
     va_start(ap, fmt);
-    txt_vline(diag->msg, sizeof diag->msg, fmt, ap);
+    fmt_vline(diag->msg, sizeof diag->msg, fmt, ap);
     va_end(ap);
     diag->status = st;
   }

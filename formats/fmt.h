@@ -8,7 +8,10 @@
 **      returns an fmt_status; fmt_strerror() names it.  Functions that read
 **      files also fill an optional fmt_error with the byte offset and chunk
 **      where the problem was found, so that main() can print one line that
-**      names the file, the problem and the place.
+**      names the file, the problem and the place.  fmt_vline() formats a
+**      message as one line whatever text it quotes; every module's diag
+**      writer goes through it, and main()'s error lines through
+**      fmt_cli_fail().
 **   2. Morton codes.  A node of the octree is addressed by its Morton code:
 **      the root is 1 and the child of p in octant o is (p << 3) | o, with
 **      o = x | y << 1 | z << 2.  The depth of a code is given by its leading
@@ -26,12 +29,14 @@
 **      a 4 KB page fault costs several microseconds, so first touches of
 **      tens of megabytes in small pages are dear).
 **
-** Nothing in this module prints or exits.  Opaque handles come in
-** create/free pairs and every free accepts NULL.
+** Nothing in this module prints or exits, but fmt_cli_fail(): it is
+** main()'s own error line, and only main() calls it.  Opaque handles come
+** in create/free pairs and every free accepts NULL.
 */
 #ifndef OCTRACE_FMT_H
 #define OCTRACE_FMT_H
 
+#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -80,6 +85,19 @@ typedef struct fmt_error {
 /* Format err as one line: "<strerror>[: <what>][ (chunk C, offset O)]".
 ** Returns buf. */
 char *fmt_error_format(const fmt_error *err, char *buf, size_t n);
+
+/* vsnprintf(dst, cap, fmt, ap), then every control byte of the result
+** (below 0x20, and 0x7f) replaced by '?': a message that quotes user text
+** (a file name, an argument, a YAML key with an escaped newline) stays one
+** line.  Every diag writer of the project formats through it (cs_fail,
+** sw_fail, txt's), and so does fmt_cli_fail.  Returns dst. */
+char *fmt_vline(char *dst, size_t cap, const char *fmt, va_list ap);
+
+/* For main() only (the libraries never print): write "prog: <message>"
+** and a newline to stderr as one line (fmt_vline, cut at 4 KiB) and
+** return code, so that a tool can `return fmt_cli_fail(2, argv0, ...)`. */
+int fmt_cli_fail(int code, const char *prog, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 
 /* ------------------------------------------------------------------------ */
 /* 2. Morton codes                                                          */

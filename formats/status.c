@@ -8,7 +8,10 @@
 **   fmt_strerror()      a static phrase per status code;
 **   fmt_error_format()  one line "<phrase>[: <what>][: <errno text>]
 **                       [ (chunk C, offset O)]";
-**   fmt_seterr()        (fmt_internal.h) the helper that fills an fmt_error.
+**   fmt_seterr()        (fmt_internal.h) the helper that fills an fmt_error;
+**   fmt_vline()         printf into a buffer as one line (control bytes of
+**                       quoted text become '?'), under every diag writer;
+**   fmt_cli_fail()      main()'s error line, "prog: message", on stderr.
 **
 ** The phrases are lower case without a final period so that main() can
 ** embed them: "trace.oct: checksum mismatch: header checksum (offset 0)".
@@ -129,4 +132,27 @@ char *fmt_error_format(const fmt_error *err, char *buf, size_t n) {
   else if (err->offset >= 0)
     append(buf, n, &pos, " (offset %" PRId64 ")", err->offset);
   return buf;
+}
+
+char *fmt_vline(char *dst, size_t cap, const char *fmt, va_list ap) {
+  if (!dst || cap == 0) return dst;
+  vsnprintf(dst, cap, fmt, ap);
+  for (char *c = dst; *c; c++)
+    if ((unsigned char)*c < 0x20 || *c == 0x7f) *c = '?';
+  return dst;
+}
+
+/* The longest message fmt_cli_fail prints, with its NUL; a longer one is
+** cut.  Default 4096: more than any tool's message needs (one path and a
+** diag of at most 512 bytes). */
+#define FMT_CLI_LINE 4096
+
+int fmt_cli_fail(int code, const char *prog, const char *fmt, ...) {
+  char line[FMT_CLI_LINE];
+  va_list ap;
+  va_start(ap, fmt);
+  fmt_vline(line, sizeof line, fmt, ap);
+  va_end(ap);
+  fprintf(stderr, "%s: %s\n", prog, line);
+  return code;
 }

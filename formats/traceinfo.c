@@ -35,8 +35,7 @@ static void usage(FILE *f) {
 
 static int fail(const char *path, const fmt_error *e) {
   char buf[256];
-  fprintf(stderr, "traceinfo: %s: %s\n", path, fmt_error_format(e, buf, sizeof buf));
-  return 1;
+  return fmt_cli_fail(1, "traceinfo", "%s: %s", path, fmt_error_format(e, buf, sizeof buf));
 }
 
 static void print3(const char *key, const double v[3]) {
@@ -122,8 +121,7 @@ static int dump(const char *path, fmt_trace_reader *r) {
   }
   fmt_decoder_free(d);
   if (fflush(stdout)) {
-    fprintf(stderr, "traceinfo: <stdout>: %s\n", strerror(errno));
-    return 1;
+    return fmt_cli_fail(1, "traceinfo", "<stdout>: %s", strerror(errno));
   }
   return 0;
 }
@@ -139,17 +137,20 @@ int main(int argc, char **argv) {
     else if (!strcmp(a, "--units")) per_unit = 1;
     else if (!strcmp(a, "--threads")) {
       char *end;
-      if (i + 1 >= argc) { fprintf(stderr, "traceinfo: --threads needs a value\n"); return 2; }
+      if (i + 1 >= argc) return fmt_cli_fail(2, "traceinfo", "--threads needs a value");
       errno = 0;
       unsigned long v = strtoul(argv[++i], &end, 10);
       if (*end || errno || v > 256 || argv[i][0] == '-') {
-        fprintf(stderr, "traceinfo: --threads: '%s' is not a number in 0..256\n", argv[i]);
-        return 2;
+        return fmt_cli_fail(2, "traceinfo", "--threads: '%s' is not a number in 0..256", argv[i]);
       }
       threads = (unsigned)v;
     } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(stdout); return 0; }
-    else if (a[0] == '-' && a[1]) { fprintf(stderr, "traceinfo: unknown option '%s'\n", a); usage(stderr); return 2; }
-    else if (path) { fprintf(stderr, "traceinfo: more than one FILE ('%s')\n", a); return 2; }
+    else if (a[0] == '-' && a[1]) {
+      (void)fmt_cli_fail(2, "traceinfo", "unknown option '%s'", a);
+      usage(stderr);
+      return 2;
+    }
+    else if (path) return fmt_cli_fail(2, "traceinfo", "more than one FILE ('%s')", a);
     else path = a;
   }
   if (!path) { usage(stderr); return 2; }

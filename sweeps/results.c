@@ -30,13 +30,12 @@
 #include <unistd.h>
 
 #include "fmt.h"
-#include "txt.h"
 
 sw_status sw_fail(sw_diag *diag, sw_status st, const char *fmt, ...) {
   if (diag) {
     va_list ap;
     va_start(ap, fmt);
-    txt_vline(diag->msg, sizeof diag->msg, fmt, ap);
+    fmt_vline(diag->msg, sizeof diag->msg, fmt, ap);
     va_end(ap);
     diag->status = st;
   }

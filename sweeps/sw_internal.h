@@ -1,7 +1,7 @@
 /*
 ** sw_internal.h: what the files of sweeps/ share and callers do not see.
 **
-**   sw_fail()          fill an sw_diag (printf-style, one line: txt_vline)
+**   sw_fail()          fill an sw_diag (printf-style, one line: fmt_vline)
 **                      and return the status;
 **   sw_point_config()  the cachesim config a design point stands for
 **                      (plan.c).

@@ -43,7 +43,6 @@
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -65,16 +64,9 @@ static const char *argv0 = "sweep";
 /* Room for one error line that names two paths. */
 #define SW_MSG (2 * PATH_MAX + 1024)
 
-static int die(int code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static int die(int code, const char *fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  fprintf(stderr, "%s: ", argv0);
-  vfprintf(stderr, fmt, ap);
-  fputc('\n', stderr);
-  va_end(ap);
-  return code;
-}
+/* An error line (fmt_cli_fail: one line, whatever the arguments hold),
+** then `code`. */
+#define die(code, ...) fmt_cli_fail((code), argv0, __VA_ARGS__)
 
 static void usage(FILE *f) {
   fputs("usage: sweep plan FILE [--cache DIR] [-o RESULTS.csv]\n"

@@ -8,7 +8,7 @@
 ** path (O_TMPFILE where the file system has it) and once with the test hook
 ** fmt_afile_force_mkstemp set, so the mkstemp() fallback is covered too.
 **
-**   1. Status phrases and fmt_error_format() layouts.
+**   1. Status phrases, fmt_error_format() layouts, fmt_vline().
 **   2. Commit: the file appears only on commit, whole, with mode 0666 &
 **      ~umask, and nothing else remains in the directory.
 **   3. Free without commit: no destination, no temporaries.
@@ -28,6 +28,7 @@
 #include <fcntl.h>
 #include <ftw.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -140,6 +141,16 @@ static int rm_one(const char *p, const struct stat *sb, int flag, struct FTW *ft
 
 /* ---- 1. status strings ---------------------------------------------- */
 
+/* fmt_vline through a variadic front, as its callers use it. */
+static char *vline(char *dst, size_t cap, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static char *vline(char *dst, size_t cap, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  char *r = fmt_vline(dst, cap, fmt, ap);
+  va_end(ap);
+  return r;
+}
+
 static void test_status(void) {
   char buf[256], want[256];
   fmt_error e;
@@ -208,6 +219,16 @@ static void test_status(void) {
   buf[0] = 'x';
   T_CHECK(fmt_error_format(&e, buf, 0) == buf && buf[0] == 'x');
   T_CHECK(strcmp(fmt_error_format(NULL, buf, sizeof buf), "no error information") == 0);
+
+  /* fmt_vline: control bytes of the formatted text become '?', cut to the
+  ** buffer; a NULL or empty buffer is left alone */
+  T_CHECK(strcmp(vline(buf, sizeof buf, "%s: %s", "a\nb.trace", "x\ty\r\x7f\x01z"),
+                 "a?b.trace: x?y???z") == 0);
+  T_CHECK(strcmp(vline(buf, 5, "%s", "a\n\ncdef"), "a??c") == 0);
+  T_CHECK(strcmp(vline(buf, sizeof buf, "%d%%", 100), "100%") == 0);
+  buf[0] = 'x';
+  T_CHECK(vline(buf, 0, "%s", "y") == buf && buf[0] == 'x');
+  T_CHECK(vline(NULL, 8, "%s", "y") == NULL);
 }
 
 /* ---- 2. commit ------------------------------------------------------- */

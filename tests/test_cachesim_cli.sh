@@ -16,7 +16,8 @@
 #   - -o replaces its file only on success: a failing run leaves an old
 #     file as it was, and no temporary file is left in the directory;
 #   - every bad command line exits 2, every bad file exits 1, each with one
-#     line on stderr, and none leaves an output file.
+#     line on stderr (also when a file name, or a config key through a JSON
+#     escape, holds a newline), and none leaves an output file.
 set -u
 bin=$1
 # shellcheck source-path=SCRIPTDIR source=check_lib.sh
@@ -104,6 +105,7 @@ check "a good run replaces it" '[ "$(head -n 1 "$tmp/keep.csv")" = "$header" ]'
 
 # Bad inputs: exit code, one line on stderr, no output file.
 printf 'configs:\n  - name: x\n    default: {lines: 64, colour: red}\n' >"$tmp/badkey.yaml"
+printf '{"configs": [{"name": "x", "unified": {"li\\nes": {"a": 0}}}]}\n' >"$tmp/nlkey.json"
 bad() {
   local want=$1; shift
   rm -f "$tmp/o.csv"
@@ -120,8 +122,10 @@ bad 2 "$tmp/t.trace" --level 4-9:colour=red
 bad 2 "$tmp/t.trace" --level deep:lines=8
 bad 2 "$tmp/t.trace"
 bad 1 "$tmp/missing.trace" --preset naive
+bad 1 "$tmp/"$'new\nline.trace' --preset naive
 bad 1 "$tmp/cut.trace" --preset naive
 bad 1 "$tmp/t.trace" --config "$tmp/badkey.yaml"
+bad 1 "$tmp/t.trace" --config "$tmp/nlkey.json"
 bad 1 "$tmp/t.trace" --config "$tmp/missing.yaml"
 # A corrupt payload byte: the file opens, the decode fails.
 # The byte is chosen so that traceinfo --no-verify (header, footer, index)
@@ -137,5 +141,5 @@ done
 check "a payload byte flipped, footer intact" '[ $flipped -eq 1 ]'
 bad 1 "$tmp/flip.trace" --preset thesis:64
 bad 1 "$tmp/flip.trace" --level default:lines=8,policy=opt
-check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e l2.csv -e nol2.csv -e cut.trace -e flip.trace -e badkey.yaml)" ]'
+check "no temp files left" '[ -z "$(ls -A "$tmp" | grep -v -x -e b.vdb -e t.trace -e out.csv -e out.json -e stdout -e err -e keep.csv -e l2.csv -e nol2.csv -e cut.trace -e flip.trace -e badkey.yaml -e nlkey.json)" ]'
 check_done

@@ -14,8 +14,9 @@
 #      checked for its array range;
 #   6. merge: idempotent (a file merged with itself is itself), and rows
 #      that disagree are an error;
-#   7. bad input: an unknown key, an empty factor list, an unknown option,
-#      each one line on stderr and exit status != 0.
+#   7. bad input: an unknown key, an empty factor list, a missing file whose
+#      name holds a newline, an unknown option, each one line on stderr and
+#      exit status != 0.
 set -euo pipefail
 bin=${1:?usage: test_sweep_cli.sh BINDIR}
 sweep=$bin/sweep
@@ -104,6 +105,8 @@ for f in bad1 bad2; do
   [ "$(wc -l < "$t/$f.err")" -eq 1 ] || fail "$f: not one line: $(cat "$t/$f.err")"
   grep -q "$f.yaml" "$t/$f.err" || fail "$f: message does not name the file"
 done
+if "$sweep" plan "$t/"$'new\nline.yaml' > /dev/null 2> "$t/nl.err"; then fail "missing file accepted"; fi
+[ "$(wc -l < "$t/nl.err")" -eq 1 ] || fail "a newline in a file name: not one line: $(cat "$t/nl.err")"
 if "$sweep" run "$t/s.yaml" --frobnicate 2> "$t/opt.err"; then fail "unknown option accepted"; fi
 [ "$(wc -l < "$t/opt.err")" -eq 1 ] || fail "unknown option: not one line"
 echo "sweep_cli: all passed"

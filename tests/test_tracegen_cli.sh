@@ -8,7 +8,8 @@
 #   - every traversal (ordered, thesis, restart, shortstack:4) writes a
 #     trace that verifies and whose header names it;
 #   - every bad command line exits 2, every bad file exits 1, each with one
-#     line on stderr naming the problem, and none leaves an output file.
+#     line on stderr naming the problem (one line even when an argument or
+#     a file name holds a newline), and none leaves an output file.
 set -u
 bin=$1
 # shellcheck source-path=SCRIPTDIR source=check_lib.sh
@@ -68,8 +69,11 @@ bad_cli 2 "$tmp/b.vdb" --eye 1,2
 bad_cli 2 "$tmp/b.vdb" --eye 0,0,5
 bad_cli 2 "$tmp/b.vdb" --bogus
 bad_cli 2 "$tmp/b.vdb" --eye 0,0,5 --target 0,0,5 --up 0,1,0
+# A newline in an argument or a file name is quoted as '?': still one line.
+bad_cli 2 "$tmp/b.vdb" --res $'8\nx8'
 # Bad files: exit 1.
 bad_cli 1 "$tmp/missing.vdb"
+bad_cli 1 "$tmp/"$'new\nline.vdb'
 printf 'not a vdb' >"$tmp/junk.vdb"
 bad_cli 1 "$tmp/junk.vdb"
 head -c 1000 "$tmp/b.vdb" >"$tmp/cut.vdb"

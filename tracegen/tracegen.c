@@ -24,7 +24,6 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,16 +47,9 @@ static void usage(FILE *f) {
         "                [--threads N] [--zstd-level L] [--quiet]\n", f);
 }
 
-static int bad_arg(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static int bad_arg(const char *fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  fprintf(stderr, "%s: ", argv0);
-  vfprintf(stderr, fmt, ap);
-  fputc('\n', stderr);
-  va_end(ap);
-  return 2;
-}
+/* A usage error line (fmt_cli_fail: one line, whatever the arguments
+** hold), then exit status 2. */
+#define bad_arg(...) fmt_cli_fail(2, argv0, __VA_ARGS__)
 
 static int parse_uint(const char *s, unsigned long lo, unsigned long hi, unsigned *out) {
   char *end;
@@ -256,8 +248,7 @@ int main(int argc, char **argv) {
     fmt_error pe;
     char pm[256];
     if (fmt_afile_open(probe[k], &af, &pe)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, probe[k], fmt_error_format(&pe, pm, sizeof pm));
-      return 1;
+      return fmt_cli_fail(1, argv0, "%s: %s", probe[k], fmt_error_format(&pe, pm, sizeof pm));
     }
     fmt_afile_free(af); /* never committed: leaves nothing */
   }
@@ -272,7 +263,7 @@ int main(int argc, char **argv) {
   vox_error ve;
   char msg[512];
   if (vox_scene_open(scene_path, &scene, &ve)) {
-    fprintf(stderr, "%s: %s: %s\n", argv0, scene_path, vox_error_format(&ve, msg, sizeof msg));
+    (void)fmt_cli_fail(1, argv0, "%s: %s", scene_path, vox_error_format(&ve, msg, sizeof msg));
     goto done;
   }
   unsigned D = vox_scene_depth(scene);
@@ -285,7 +276,7 @@ int main(int argc, char **argv) {
   size_t nparents;
   double tb = now();
   if (vox_scene_parents(scene, &parents, &pmasks, &nparents)) {
-    fprintf(stderr, "%s: %s: out of memory reading the voxels\n", argv0, scene_path);
+    (void)fmt_cli_fail(1, argv0, "%s: out of memory reading the voxels", scene_path);
     goto done;
   }
   tg_status ts = tg_svo_build_parents(parents, pmasks, nparents, D, &svo);
@@ -293,7 +284,7 @@ int main(int argc, char **argv) {
   free(parents);
   free(pmasks);
   if (ts) {
-    fprintf(stderr, "%s: %s: building the octree: %s\n", argv0, scene_path, tg_strerror(ts));
+    (void)fmt_cli_fail(1, argv0, "%s: building the octree: %s", scene_path, tg_strerror(ts));
     goto done;
   }
   vox_scene_root(scene, cfg.place.origin, &cfg.place.size);
@@ -360,7 +351,7 @@ int main(int argc, char **argv) {
     fmt_write_opts_default(&o);
     if (zlevel) o.zstd_level = zlevel;
     if (fmt_tw_create(out, &h, &o, &w, &fe)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_error_format(&fe, msg, sizeof msg));
+      (void)fmt_cli_fail(1, argv0, "%s: %s", out, fmt_error_format(&fe, msg, sizeof msg));
       goto done;
     }
     const char *s = vox_scene_source_file(scene);
@@ -373,7 +364,7 @@ int main(int argc, char **argv) {
   memset(&tf, 0, sizeof tf);
   if (exr || png) {
     if (img_frame_create(cfg.width, cfg.height, &frame)) {
-      fprintf(stderr, "%s: out of memory for a %ux%u frame\n", argv0, cfg.width, cfg.height);
+      (void)fmt_cli_fail(1, argv0, "out of memory for a %ux%u frame", cfg.width, cfg.height);
       goto done;
     }
     tf.z = frame->z;
@@ -395,12 +386,12 @@ int main(int argc, char **argv) {
   ts = tg_render(svo, &cfg, w, frame ? &tf : NULL, on_progress, &pg, &st, &wst);
   if (pg.on) fputc('\n', stderr);
   if (ts) {
-    if (ts == TG_E_TRACE) fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_strerror(wst));
-    else fprintf(stderr, "%s: render failed: %s\n", argv0, tg_strerror(ts));
+    if (ts == TG_E_TRACE) (void)fmt_cli_fail(1, argv0, "%s: %s", out, fmt_strerror(wst));
+    else (void)fmt_cli_fail(1, argv0, "render failed: %s", tg_strerror(ts));
     goto done;
   }
   if (w && fmt_tw_close(w, &fe)) {
-    fprintf(stderr, "%s: %s: %s\n", argv0, out, fmt_error_format(&fe, msg, sizeof msg));
+    (void)fmt_cli_fail(1, argv0, "%s: %s", out, fmt_error_format(&fe, msg, sizeof msg));
     goto done;
   }
 
@@ -425,14 +416,14 @@ int main(int argc, char **argv) {
     snprintf(m.precision, sizeof m.precision, "%s", PRECISION[cfg.method.precision]);
     img_error ie;
     if (exr && img_exr_write(exr, frame, &m, &ie)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, exr, img_error_format(&ie, msg, sizeof msg));
+      (void)fmt_cli_fail(1, argv0, "%s: %s", exr, img_error_format(&ie, msg, sizeof msg));
       rc = 1;
     }
     img_png_opts po;
     img_png_opts_default(&po);
     if (heat) po.mode = IMG_PNG_HEAT;
     if (png && !rc && img_png_write(png, frame, &m, &po, &ie)) {
-      fprintf(stderr, "%s: %s: %s\n", argv0, png, img_error_format(&ie, msg, sizeof msg));
+      (void)fmt_cli_fail(1, argv0, "%s: %s", png, img_error_format(&ie, msg, sizeof msg));
       rc = 1;
     }
   }

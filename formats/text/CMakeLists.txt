@@ -15,4 +15,4 @@ target_include_directories(octrace_txt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # txt.h names libyaml's types, so libyaml is part of the interface.
 target_link_libraries(octrace_txt
   PUBLIC octrace_options PkgConfig::YAML
-  PRIVATE octrace_warnings)
+  PRIVATE octrace_fmt octrace_warnings)

@@ -13,13 +13,14 @@
 ** file).  The layout:
 **
 **   1. Status codes and the error helper.
-**   2. Scalar text: txt_clean, txt_vline, integers, names, depth ranges.
+**   2. Scalar text: txt_clean, integers, names, depth ranges.
 **   3. libyaml: errors, the event-stream check, the loader, accessors.
 */
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "fmt.h"
 #include "txt.h"
 
 /* ------------------------------------------------------------------------ */
@@ -45,7 +46,7 @@ static txt_status fail(txt_err *err, txt_status st, size_t line, const char *fmt
   if (err) {
     va_list ap;
     va_start(ap, fmt);
-    txt_vline(err->msg, sizeof err->msg, fmt, ap);
+    fmt_vline(err->msg, sizeof err->msg, fmt, ap);
     va_end(ap);
     err->line = line;
   }
@@ -64,13 +65,6 @@ const char *txt_clean(char *dst, const char *s, size_t max) {
   }
   if (s[i]) { memcpy(dst + i, "...", 3); i += 3; }
   dst[i] = 0;
-  return dst;
-}
-
-char *txt_vline(char *dst, size_t cap, const char *fmt, va_list ap) {
-  vsnprintf(dst, cap, fmt, ap);
-  for (char *c = dst; *c; c++)
-    if ((unsigned char)*c < 0x20 || *c == 0x7f) *c = '?';
   return dst;
 }
 

@@ -24,7 +24,6 @@
 #ifndef OCTRACE_TXT_H
 #define OCTRACE_TXT_H
 
-#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <yaml.h>
@@ -69,13 +68,6 @@ typedef struct txt_err {
 ** control bytes replaced by '?', "..." appended when s was longer.
 ** Returns dst. */
 const char *txt_clean(char *dst, const char *s, size_t max);
-
-/* vsnprintf(dst, cap, fmt, ap), then every control byte of the result
-** replaced by '?' as txt_clean does: a message that quotes user text (a
-** YAML key may hold an escaped newline) stays one line.  The diag writers
-** of the readers (cs_fail, sw_fail) and of this module format through it.
-** Returns dst. */
-char *txt_vline(char *dst, size_t cap, const char *fmt, va_list ap);
 
 /* A quoting buffer; a message that quotes two values uses two.
 ** TXT_Q(b, s) is s cleaned into b, cut at TXT_QUOTE_MAX bytes. */

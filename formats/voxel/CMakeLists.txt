@@ -46,7 +46,7 @@ target_link_libraries(octrace_vox
 # every C++ file of the target; the C files never see CGAL headers.
 
 add_executable(voxelize voxelize.c)
-target_link_libraries(voxelize PRIVATE octrace_vox octrace_warnings)
+target_link_libraries(voxelize PRIVATE octrace_vox octrace_fmt octrace_warnings)
 
 # ---- tests (sources in tests/, registered here next to the module) ----
 # test_vox      library tests; the naive reference (vox_ref.cpp) and the

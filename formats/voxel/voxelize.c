@@ -31,6 +31,7 @@
 #include <sys/stat.h>
 #include <time.h>
 
+#include "fmt.h"
 #include "vox.h"
 
 static const char usage_text[] =
@@ -46,8 +47,7 @@ static const char usage_text[] =
     "  --list        print the catalogue and exit\n";
 
 static int fail(int code, const char *who, const char *problem) {
-  fprintf(stderr, "voxelize: %s: %s\n", who, problem);
-  return code;
+  return fmt_cli_fail(code, "voxelize", "%s: %s", who, problem);
 }
 
 static int fail_err(const char *who, const vox_error *e) {
@@ -165,10 +165,9 @@ int main(int argc, char **argv) {
     vox_stats stt;
     vox_scene_stats(s, &stt);
     if (stt.open_scanlines)
-      fprintf(stderr,
-              "voxelize: %s: warning: mesh not closed: %" PRIu64
-              " scanlines with an odd crossing count (not filled from outside)\n",
-              in, stt.open_scanlines);
+      (void)fmt_cli_fail(0, "voxelize", "%s: warning: mesh not closed: %" PRIu64
+                         " scanlines with an odd crossing count (not filled from outside)",
+                         in, stt.open_scanlines);
     double t3 = now();
     printf("%s: depth %u, %" PRIu64 " triangles (%" PRIu64 " degenerate), %" PRIu64
            " voxels%s, hash %016" PRIx64 ", %u threads, %.3f s (load %.3f, voxelize "
