@@ -59,7 +59,7 @@ static txt_status fail(txt_err *err, txt_status st, size_t line, const char *fmt
 
 const char *txt_clean(char *dst, const char *s, size_t max) {
   size_t i = 0;
-  for (; s[i] && i < max; i++) {
+  for (; i < max && s[i]; i++) {
     unsigned char ch = (unsigned char)s[i];
     dst[i] = (ch < 0x20 || ch == 0x7f) ? '?' : (char)ch;
   }
