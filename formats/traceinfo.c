@@ -145,11 +145,7 @@ int main(int argc, char **argv) {
       }
       threads = (unsigned)v;
     } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(stdout); return 0; }
-    else if (a[0] == '-' && a[1]) {
-      (void)fmt_cli_fail(2, "traceinfo", "unknown option '%s'", a);
-      usage(stderr);
-      return 2;
-    }
+    else if (a[0] == '-' && a[1]) return fmt_cli_fail(2, "traceinfo", "unknown option '%s' (see --help)", a);
     else if (path) return fmt_cli_fail(2, "traceinfo", "more than one FILE ('%s')", a);
     else path = a;
   }

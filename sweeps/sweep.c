@@ -786,6 +786,10 @@ int main(int argc, char **argv) {
   if (argc < 2) { usage(stderr); return 2; }
   const char *cmd = argv[1];
   if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout); return 0; }
+  static const char *const commands[] = {"plan", "run", "export", "job", "merge", "analyze"};
+  int known = 0;
+  for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++) known |= !strcmp(cmd, commands[i]);
+  if (!known) return die(2, "unknown command '%s' (plan, run, export, job, merge, analyze)", cmd);
   if (!find_tools()) return die(1, "cannot find the octrace tools (/proc/self/exe)");
   if (!strcmp(cmd, "analyze")) {
     /* Debian's numpy, scipy, statsmodels and matplotlib load only in
@@ -838,7 +842,10 @@ int main(int argc, char **argv) {
     free(inputs);
     return rc;
   }
-  if (ninputs != 1) { free(inputs); usage(stderr); return 2; }
+  if (ninputs != 1) {
+    free(inputs);
+    return die(2, "%s needs one sweep FILE, not %zu (see --help)", cmd, ninputs);
+  }
   o.file = inputs[0];
   free(inputs);
   if (!set_cache_dir(o.cache)) return die(1, "cannot make the artifact cache directory (set --cache or OCTRACE_CACHE)");
@@ -853,5 +860,5 @@ int main(int argc, char **argv) {
     if (!o.out) return die(2, "export needs -o DIR");
     return cmd_export(&o);
   }
-  return die(2, "unknown command '%s' (plan, run, export, job, merge, analyze)", cmd);
+  return 2; /* not reached: each of commands[] returned above */
 }

@@ -15,8 +15,8 @@
 #   6. merge: idempotent (a file merged with itself is itself), and rows
 #      that disagree are an error;
 #   7. bad input: an unknown key, an empty factor list, a missing file whose
-#      name holds a newline, an unknown option, each one line on stderr and
-#      exit status != 0.
+#      name holds a newline, an unknown command, a missing or a second
+#      FILE, an unknown option, each one line on stderr and exit status != 0.
 set -euo pipefail
 bin=${1:?usage: test_sweep_cli.sh BINDIR}
 sweep=$bin/sweep
@@ -107,6 +107,11 @@ for f in bad1 bad2; do
 done
 if "$sweep" plan "$t/"$'new\nline.yaml' > /dev/null 2> "$t/nl.err"; then fail "missing file accepted"; fi
 [ "$(wc -l < "$t/nl.err")" -eq 1 ] || fail "a newline in a file name: not one line: $(cat "$t/nl.err")"
+for args in "frobnicate $t/s.yaml" "plan" "run $t/s.yaml $t/s.yaml"; do
+  # shellcheck disable=SC2086  # the words are the arguments
+  if "$sweep" $args > /dev/null 2> "$t/cmd.err"; then fail "sweep $args accepted"; fi
+  [ "$(wc -l < "$t/cmd.err")" -eq 1 ] || fail "sweep $args: not one line: $(cat "$t/cmd.err")"
+done
 if "$sweep" run "$t/s.yaml" --frobnicate 2> "$t/opt.err"; then fail "unknown option accepted"; fi
 [ "$(wc -l < "$t/opt.err")" -eq 1 ] || fail "unknown option: not one line"
 echo "sweep_cli: all passed"
