@@ -366,7 +366,8 @@ int main(int argc, char **argv) {
 #undef NEED_VALUE
   }
   opts.threads = (unsigned)threads;
-  if (!ntraces) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr); return 2; }
+  if (!ntraces) return die(2, "no TRACE given (see --help)");
   if (!curve && !cl.n) return die(2, "no config: give --config, --preset or --level");
   if (curve && cl.n) return die(2, "--curve takes no config");
   if (!format) format = !out_path && isatty(1) ? "table" : "csv";

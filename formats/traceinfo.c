@@ -149,7 +149,8 @@ int main(int argc, char **argv) {
     else if (path) return fmt_cli_fail(2, "traceinfo", "more than one FILE ('%s')", a);
     else path = a;
   }
-  if (!path) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr); return 2; }
+  if (!path) return fmt_cli_fail(2, "traceinfo", "no FILE given (see --help)");
 
   fmt_trace_reader *r;
   fmt_error e;

@@ -121,6 +121,7 @@ bad 2 "$tmp/t.trace" --level 4-9:lines=0
 bad 2 "$tmp/t.trace" --level 4-9:colour=red
 bad 2 "$tmp/t.trace" --level deep:lines=8
 bad 2 "$tmp/t.trace"
+bad 2 --preset naive
 bad 1 "$tmp/missing.trace" --preset naive
 bad 1 "$tmp/"$'new\nline.trace' --preset naive
 bad 1 "$tmp/cut.trace" --preset naive

@@ -71,6 +71,10 @@ bad_cli 2 "$tmp/b.vdb" --bogus
 bad_cli 2 "$tmp/b.vdb" --eye 0,0,5 --target 0,0,5 --up 0,1,0
 # A newline in an argument or a file name is quoted as '?': still one line.
 bad_cli 2 "$tmp/b.vdb" --res $'8\nx8'
+bad_cli 2 --res 8x8
+"$bin/traceinfo" --dump >/dev/null 2>"$tmp/err"
+check "traceinfo: no FILE exits 2" '[ $? -eq 2 ]'
+check "traceinfo: no FILE, one line" '[ "$(wc -l <"$tmp/err")" -eq 1 ]'
 "$bin/traceinfo" --bogus "$tmp/t1.trace" >/dev/null 2>"$tmp/err"
 check "traceinfo: unknown option exits 2" '[ $? -eq 2 ]'
 check "traceinfo: unknown option, one line" '[ "$(wc -l <"$tmp/err")" -eq 1 ]'

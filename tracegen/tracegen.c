@@ -229,7 +229,8 @@ int main(int argc, char **argv) {
     }
 #undef NEED
   }
-  if (!scene_path) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr); return 2; }
+  if (!scene_path) return bad_arg("no scene file given (see --help)");
   if (have_fov && ortho > 0) return bad_arg("--fov and --ortho exclude each other");
   if ((have_eye || have_target || have_up) && !(have_eye && have_target && have_up))
     return bad_arg("--eye, --target and --up go together");
