@@ -32,13 +32,35 @@ cs_status cs_cache_check(const cs_level_cfg *l) {
   return CS_OK;
 }
 
+/* The geometry of a cache of l (checked by cs_cache_check): sets, ways and
+** the policy's set_state bytes per set. */
+static void layout(const cs_level_cfg *l, uint64_t *sets, uint64_t *ways, size_t *set_bytes) {
+  const cs_policy_ops *ops = cs_level_policy(l);
+  *sets = cs_level_sets(l);
+  *ways = l->lines / *sets;
+  *set_bytes = ops->set_state * ((ops->flags & CS_POL_SET_PER_WAY) ? *ways : 1);
+}
+
+uint64_t cs_cache_state_bytes(const cs_level_cfg *l) {
+  const cs_policy_ops *ops = cs_level_policy(l);
+  uint64_t sets, ways;
+  size_t set_bytes;
+  layout(l, &sets, &ways, &set_bytes);
+  const uint64_t slots = sets * ways;
+  uint64_t b = slots * (sizeof(uint64_t) + ops->line_state) +
+               sets * (sizeof(uint64_t) + sizeof(uint32_t) + set_bytes);
+  if (ways > CS_LINEAR_WAYS) b += slots * 2 * 16; /* the map: about two 16-byte slots a line */
+  return b;
+}
+
 cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
   *out = NULL;
   cs_status st = cs_cache_check(l);                                    /* 1 */
   if (st) return st;
   const cs_policy_ops *ops = cs_level_policy(l);
-  uint64_t sets = cs_level_sets(l);
-  uint64_t ways = l->lines / sets;
+  uint64_t sets, ways;
+  size_t set_bytes;
+  layout(l, &sets, &ways, &set_bytes);
   cs_cache *c = calloc(1, sizeof *c);                                  /* 2 */
   if (!c) return CS_E_NOMEM;
   c->ops = ops;
@@ -49,7 +71,6 @@ cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out) {
   c->index = l->index;
   c->rng = l->seed;
   uint64_t slots = sets * ways;
-  size_t set_bytes = ops->set_state * ((ops->flags & CS_POL_SET_PER_WAY) ? ways : 1);
   c->set_bytes = set_bytes;
   c->tag = malloc(slots * sizeof *c->tag);
   c->fill = calloc(sets, sizeof *c->fill);

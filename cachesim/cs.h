@@ -242,6 +242,12 @@ typedef struct cs_run_opts {
                                     read of buffers (a third of a one-config
                                     run on a 16 M-read trace).  Not used
                                     by two runs at once. */
+  uint32_t block;                /* reads split and replayed at a time: 0
+                                    (default) picks 65536, or 2^20 when the
+                                    replayed caches take more than 16 MiB
+                                    together (cachesim/run.c, CS_BLOCK);
+                                    else 1..2^22 (tests, benchmarks).  The
+                                    results are the same for any block */
 } cs_run_opts;
 
 void cs_run_opts_default(cs_run_opts *o);

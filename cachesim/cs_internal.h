@@ -1,6 +1,7 @@
 /*
 ** cs_internal.h: what the files of cachesim share and callers do not see.
 **
+**   0. The batch runner's block sizes (run.c), which the tests read too.
 **   1. cs_diag helpers (cs_fail).
 **   2. cs_map, an open-addressing hash map from 64-bit keys to 64-bit values,
 **      used wherever a line address must be found fast: first-reference
@@ -23,6 +24,26 @@
 
 #include <stdarg.h>
 #include <stdint.h>
+
+/* ---- 0. the runner's block size ---- */
+
+/* Reads the batch runner (run.c) splits into its streams at a time, then
+** simulates; here so that tests can see them.
+** Default 65536: a block's streams (8 bytes a read) stay in the L2 cache
+** while every config replays them; smaller blocks cost more thread
+** meetings, larger ones more cache misses.  But each replayed cache's
+** state is read back from memory once a block, and when the caches of a
+** run take more than CS_BLOCK_STATE bytes together that costs more than
+** the streams do: such a run takes blocks of CS_BLOCK_BIG reads.  Defaults
+** 16 MiB and 2^20: on the bunny benchmark trace, 768 configs of 8
+** policies (113 MB) ran in 1.84 s instead of 2.48 and 3072 configs in 10.5
+** instead of 14.8 (4 Mi reads: 1.82 s, with 45 MB more of streams); 64
+** LRU configs, whose pass keeps no cache state, are 15% slower with big
+** blocks and keep small ones; 64 LRU and SRRIP configs (about 20 MB)
+** were the same either way. */
+#define CS_BLOCK 65536u
+#define CS_BLOCK_BIG (1u << 20)
+#define CS_BLOCK_STATE (16ull << 20)
 
 /* ---- 1. diagnostics ---- */
 
@@ -204,6 +225,10 @@ static inline const cs_policy_ops *cs_level_policy(const cs_level_cfg *l) {
 /* Create a cache of the level's geometry and policy (ops from l, or LRU). */
 cs_status cs_cache_check(const cs_level_cfg *l);
 cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out);
+/* The bytes of state a cache of l (cs_cache_check passed) takes: its tags,
+** fill counts, last ways, the policy's arrays and, past CS_LINEAR_WAYS
+** ways, about what its map takes.  The runner sizes its blocks by it. */
+uint64_t cs_cache_state_bytes(const cs_level_cfg *l);
 void cs_cache_free(cs_cache *c);
 
 /* The set of a line. */

@@ -54,8 +54,9 @@
 ** independent; each consumer's cache is reset between units):
 **   1. if a consumer needs next-use times (OPT), walk the unit's chunks
 **      backwards once and build each such stream's next-use table;
-**   2. decode each chunk of the unit a window of whole rays (about
-**      CS_BLOCK reads) at a time and split its codes into the streams
+**   2. decode each chunk of the unit a window of whole rays (about a
+**      block of reads: CS_BLOCK, or CS_BLOCK_BIG when the replayed caches
+**      are big, pick_block) at a time and split its codes into the streams
 **      (cutting runs, sampling), counting reads per depth;
 **   3. run the block's jobs on the thread pool: each stream's stack
 **      distances (if needed) and all-associativity pass, and each
@@ -86,11 +87,6 @@
 #include <string.h>
 #include <unistd.h>
 
-/* Reads split into the streams at a time, then simulated by the jobs.
-** Default 65536: a block's streams (8 bytes a read) stay in the L2 cache
-** while every config replays them; smaller blocks cost more thread
-** meetings, larger ones more cache misses. */
-#define CS_BLOCK 65536u
 /* A sampled stream is split by hash into this many disjoint replicates,
 ** each simulated with the cache scaled to its own rate; the spread of their
 ** estimates gives the sampled rows' error.  Default 4: fewer gives a noisy
@@ -205,7 +201,9 @@ typedef struct runner {
   int simple;                    /* split_simple applies (see there) */
   int uncut;                     /* ... and split_uncut: no stream needs its
                                     runs cut (see there) */
-  uint64_t *sink;                /* [CS_BLOCK] where split_simple drops the
+  uint32_t block;                /* reads a block: CS_BLOCK, or CS_BLOCK_BIG
+                                    when the caches are big (pick_block) */
+  uint64_t *sink;                /* [block] where split_simple drops the
                                     reads of depths no stream wants */
   consumer *cons;
   size_t ncons;
@@ -592,6 +590,19 @@ static cs_status group_aa(runner *R) {
   return CS_OK;
 }
 
+/* After planning: the block size, the caller's, or by the state of the
+** caches that will be replayed (see CS_BLOCK). */
+static void pick_block(runner *R) {
+  if (R->opts->block) {
+    R->block = R->opts->block;
+    return;
+  }
+  uint64_t bytes = 0;
+  for (size_t i = 0; i < R->ncons; i++)
+    if (R->cons[i].how == CS_HOW_SIMULATED) bytes += cs_cache_state_bytes(&R->cons[i].cfg);
+  R->block = bytes > CS_BLOCK_STATE ? CS_BLOCK_BIG : CS_BLOCK;
+}
+
 /* ---------------------------------------------------------------------- */
 /* The pass                                                               */
 /* ---------------------------------------------------------------------- */
@@ -951,7 +962,7 @@ static cs_status split_block(runner *R, const uint64_t *codes, size_t n, uint64_
     stream *s = &R->streams[i];
     s->base += s->n;
     s->n = 0;
-    cs_status st = stream_reserve(s, CS_BLOCK);   /* once: n <= CS_BLOCK */
+    cs_status st = stream_reserve(s, R->block);   /* once: n <= block */
     if (st) return st;
   }
   if (R->simple) {
@@ -1523,6 +1534,9 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
   if (!r || (!configs && n)) return cs_fail(diag, CS_E_ARG, "no trace or configs");
   if (!(opts->sample > 0 && opts->sample <= 1.0))
     return cs_fail(diag, CS_E_VALUE, "sample rate %g is not in (0, 1]", opts->sample);
+  if (opts->block > FMT_CHUNK_MAX_ACCESSES)
+    return cs_fail(diag, CS_E_VALUE, "block of %" PRIu32 " reads is not in 1..%u", opts->block,
+                   (unsigned)FMT_CHUNK_MAX_ACCESSES);
   runner R;
   memset(&R, 0, sizeof R);
   R.r = r;
@@ -1566,7 +1580,8 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
   if (!st && !(R.jobs = calloc(2 * R.nstreams + R.ncons + 1, sizeof *R.jobs))) st = CS_E_NOMEM;
   if (!st && !(R.last = malloc((R.nstreams + 1) * sizeof *R.last))) st = CS_E_NOMEM;
   if (!st && !(R.again = calloc(R.nstreams + 1, 1))) st = CS_E_NOMEM;
-  if (!st && !(R.sink = malloc(CS_BLOCK * sizeof *R.sink))) st = CS_E_NOMEM;
+  if (!st) pick_block(&R);
+  if (!st && !(R.sink = malloc(R.block * sizeof *R.sink))) st = CS_E_NOMEM;
   if (!st) build_routes(&R);
   if (!st) {
     for (size_t i = 0; i < R.nstreams; i++)
@@ -1617,17 +1632,17 @@ cs_status cs_run_trace(fmt_trace_reader *r, const cs_config *configs, size_t n,
       count = 0;
       memcpy(per_depth, us->level_accesses, sizeof per_depth);
     }
-    /* A chunk is decoded a window (about CS_BLOCK reads of whole rays) at
+    /* A chunk is decoded a window (about a block of reads, whole rays) at
     ** a time: memory stays at a window however big the chunks are, and
     ** the window is still in the cache when it is split. */
     for (size_t k = first; k < first + count && !st; k++) {
       fmt_chunk ch;
       fmt_error fe;
       memset(&fe, 0, sizeof fe);
-      fmt_status fs = fmt_tr_window_begin(r, k, dec, CS_BLOCK, &fe);
+      fmt_status fs = fmt_tr_window_begin(r, k, dec, R.block, &fe);
       while (!fs && !st && !(fs = fmt_tr_window_next(r, dec, &ch, &fe)) && ch.ray_count) {
-        for (uint32_t b = 0; b < ch.access_count && !st; b += CS_BLOCK) {
-          uint32_t m = ch.access_count - b < CS_BLOCK ? ch.access_count - b : CS_BLOCK;
+        for (uint32_t b = 0; b < ch.access_count && !st; b += R.block) {
+          uint32_t m = ch.access_count - b < R.block ? ch.access_count - b : R.block;
           if ((st = split_block(&R, ch.codes + b, m, per_depth))) break;
           run_jobs(&R);
           if (R.failed) st = CS_E_NOMEM;

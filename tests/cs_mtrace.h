@@ -128,6 +128,10 @@ static uint64_t pick_child(uint64_t p, uint64_t (*g)(void)) {
   }
 }
 
+/* cs_run_opts.block of the runs run_path makes: 0 (its default), or what
+** a test sets for a while. */
+static uint32_t run_path_block;
+
 /* Run configs over the trace at path; NULL (and *st) on failure. */
 static cs_run *run_path(const char *path, const cs_config *cf, size_t n, int analytic,
                         unsigned threads, int three_c, cs_status *st, cs_diag *diag) {
@@ -141,6 +145,7 @@ static cs_run *run_path(const char *path, const cs_config *cf, size_t n, int ana
   o.analytic = analytic;
   o.threads = threads;
   o.three_c = three_c;
+  o.block = run_path_block;
   cs_run *run = (cs_run *)0x1;                   /* must be cleared on failure */
   *st = cs_run_trace(r, cf, n, &o, &run, diag);
   if (*st != CS_OK) T_CHECK(run == NULL);

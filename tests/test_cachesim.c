@@ -38,7 +38,9 @@
 **      no run.  Impossible geometries fail before any pass.
 **   7. Windows: one chunk of over 2 x 64 Ki reads, decoded in several
 **      windows of whole rays with a ray longer than a window, under LRU,
-**      SRRIP and OPT on the geometries of case 1.
+**      SRRIP and OPT on the geometries of case 1; then with blocks of 1,
+**      4096 and 2^20 reads (cs_run_opts.block), and the SRRIP configs next
+**      to one cache big enough to make the runner choose big blocks.
 **
 ** Random traces come from t_rand64() (T_SEED changes them); the golden
 ** trace has its own fixed generator.
@@ -50,6 +52,7 @@
 #include <unistd.h>
 
 #include "cs.h"
+#include "cs_internal.h"
 #include "fmt.h"
 #include "refsim.h"
 #include "t.h"
@@ -606,7 +609,7 @@ static void test_windows(void) {
       fmt_tr_free(r);
     }
     static const char *const pols[] = {"lru", "srrip", "opt"};
-    cs_config *cf = calloc(MAX_CONFIGS, sizeof *cf);
+    cs_config *cf = calloc(MAX_CONFIGS + 1, sizeof *cf);
     int geo_of[MAX_CONFIGS];
     for (size_t k = 0; k < sizeof pols / sizeof *pols; k++) {
       size_t n = policy_configs(cs_policy_find(pols[k]), m->depth, cf, geo_of);
@@ -615,6 +618,39 @@ static void test_windows(void) {
       char what[96];
       snprintf(what, sizeof what, "windows trace, policy %s", pols[k]);
       cs_run_free(run_all_modes(what, path, cf, n, m, ref));
+      if (!strcmp(pols[k], "srrip")) {
+        /* And with one cache that alone takes more than CS_BLOCK_STATE at
+        ** the deepest depth: the runner takes big blocks for all. */
+        cs_config *bal = &cf[n];
+        cs_config_init(bal, "ballast");
+        bal->deflt = cf[0].deflt;
+        bal->level[m->depth - 1] = cf[0].deflt;
+        bal->level[m->depth - 1].lines = 1u << 21;
+        bal->level[m->depth - 1].ways = 8;
+        bal->level[m->depth - 1].index = CS_INDEX_XOR;
+        T_CHECK(cs_cache_state_bytes(&bal->level[m->depth - 1]) > CS_BLOCK_STATE);
+        ref_counts **ref2 = ref_all(m, cf, n + 1);
+        cs_run *run = run_checked("windows trace, srrip and a 2 Mi-line cache", path, cf, n + 1,
+                                  m, ref2, 1, 2, 1, 1);
+        int simulated = 0;
+        for (size_t i = 0; run && i < cs_run_result_count(run); i++) {
+          const cs_result *x = cs_run_result(run, i);
+          simulated |= x->config == n && x->level == (int)m->depth - 1 && x->how == CS_HOW_SIMULATED;
+        }
+        T_CHECK(simulated);
+        cs_run_free(run);
+        ref_free(ref2, n + 1);
+      }
+      /* Any block gives the same rows: one read, fewer reads than a
+      ** window, and the whole chunk at once. */
+      static const uint32_t blocks[] = {1, 4096, 1u << 20};
+      for (size_t b = 0; b < sizeof blocks / sizeof *blocks; b++) {
+        run_path_block = blocks[b];
+        snprintf(what, sizeof what, "windows trace, policy %s, blocks of %" PRIu32, pols[k],
+                 blocks[b]);
+        run_checked(what, path, cf, n, m, ref, 1, blocks[b] == 1 ? 1 : 2, 1, 0);
+        run_path_block = 0;
+      }
       ref_free(ref, n);
     }
     free(cf);

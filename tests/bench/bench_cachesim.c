@@ -25,7 +25,10 @@
 **      reported as config-accesses/s, with the analytic decisions
 **      (including the shared all-associativity pass for LRU and the
 **      sharing of caches that several configs have) on, and off (every
-**      cache replayed, one run);
+**      cache replayed, one run); and a batch of 512 (batch_policies():
+**      8 policies at one depth), best of 2, with the runner's choice of
+**      block and with blocks of 65536 reads, whose ratio is what the big
+**      blocks of caches that take tens of megabytes are worth;
 **   5. the exact curve: cs_curves_trace, fully associative LRU at every
 **      capacity, every (unit, level);
 **   6. the naive reference simulator of the tests (tests/refsim.h: arrays,
@@ -122,7 +125,32 @@ static int batch64(cs_config *v, int kind, unsigned deep) {
   return 0;
 }
 
+/* The big batch: thesis:4096 with 8-way SRRIP wherever a level has more
+** than 8 lines, except at depth `deep`, which takes lines 512 * 2^k x
+** ways 1-128 (k, j = 0..7) under each of 8 policies: 512 configs, whose
+** replayed caches take tens of megabytes (so the runner takes big blocks,
+** cachesim/cs_internal.h CS_BLOCK). */
+#define BIG_BATCH 512
+static int batch_policies(cs_config *v, unsigned deep) {
+  static const char *const pols[8] = {"lru", "fifo", "random", "plru", "nru", "lip", "srrip", "drrip"};
+  const cs_policy_ops *srrip = cs_policy_find("srrip");
+  size_t n = 0;
+  for (int p = 0; p < 8; p++)
+    for (int k = 0; k < 8; k++)
+      for (int j = 0; j < 8; j++) {
+        cs_config *c = &v[n++];
+        if (thesis8(c, srrip)) return -1;
+        snprintf(c->name, sizeof c->name, "p%zu", n);
+        c->level[deep] = c->deflt;
+        c->level[deep].lines = 512ull << k;
+        c->level[deep].ways = 1u << j;
+        if (!(c->level[deep].policy = cs_policy_find(pols[p]))) return -1;
+      }
+  return 0;
+}
+
 static fmt_decoder *warm;       /* the decoder reused by time_run, or NULL */
+static uint32_t run_block;      /* cs_run_opts.block of time_run's runs (0: the runner's) */
 
 static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int analytic,
                        int three_c, int reps, uint64_t *misses) {
@@ -134,6 +162,7 @@ static double time_run(fmt_trace_reader *r, const cs_config *c, size_t n, int an
     o.analytic = analytic;
     o.three_c = three_c;
     o.decoder = warm;
+    o.block = run_block;
     cs_run *run = NULL;
     cs_diag dg;
     double t0 = now();
@@ -240,6 +269,16 @@ int main(int argc, char **argv) {
   double t_yoff = time_run(r, deep, 64, 0, 0, 1, &y_off);
   if (b_on != b_off || x_on != x_off || y_on != y_off)
     return fail("batch", "analytic and replayed misses differ");
+  /* 4b. the big batch, with the runner's block and with the small one */
+  const unsigned big_d = h->depth >= 3 ? h->depth - 2 : 0;
+  cs_config *big = calloc(BIG_BATCH, sizeof *big);
+  if (!big || batch_policies(big, big_d)) return fail("batch", "could not build the big batch");
+  uint64_t z_auto, z_small;
+  double t_zauto = time_run(r, big, BIG_BATCH, 1, 0, reps > 2 ? 2 : reps, &z_auto);
+  run_block = 65536;
+  double t_zsmall = time_run(r, big, BIG_BATCH, 1, 0, reps > 2 ? 2 : reps, &z_small);
+  run_block = 0;
+  if (z_auto != z_small) return fail("batch", "the block size changed the misses");
 
   /* 5. the exact curve */
   double t_cv = 1e30;
@@ -304,18 +343,21 @@ int main(int argc, char **argv) {
     "| the same 64, analytic off (1 run) | %.4f | %.2f G config-accesses/s | - |\n"
     "| batch of 64 SRRIP configs that differ only at depth %u (8 sizes x 1-128 ways), analytic on | %.4f | %.2f G config-accesses/s | - |\n"
     "| the same 64, analytic off (1 run) | %.4f | %.2f G config-accesses/s | - |\n"
+    "| batch of %d configs that differ only at depth %u (8 sizes x 1-128 ways x 8 policies), best of %d | %.4f | %.2f G config-accesses/s | - |\n"
+    "| the same %d with blocks of 65536 reads (the runner's big blocks off) | %.4f | %.2f G config-accesses/s | - |\n"
     "| exact fully associative LRU curve, every level | %.4f | %.1f M accesses/s | >= 30 |\n"
     "| naive reference (tests/refsim.h), first %ld reads per level | %.4f | %.2f M accesses/s | - |\n\n"
     "Replayed one config over the naive reference: %.0fx.  Misses of the one config: %" PRIu64
     " (the same analytic, replayed and with 3C); of the batches: %" PRIu64 ", %" PRIu64
-    " and %" PRIu64 ".\n",
+    " and %" PRIu64 "; of the big batch: %" PRIu64 " with either block.\n",
     trace, reps, ref_acc, un.sysname, un.machine, cpu0, sched_getcpu(), h->scene, h->depth, h->width, h->height,
     h->tile, h->units, tot->accesses, (double)fmt_tr_file_size(r) / 1e6, reps,
     t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
     polrows, t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
     t_xoff, 64 * A / t_xoff / 1e9, deep_d, t_yon, 64 * A / t_yon / 1e9, t_yoff,
-    64 * A / t_yoff / 1e9, t_cv, A / t_cv / 1e6,
-    ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on);
+    64 * A / t_yoff / 1e9, BIG_BATCH, big_d, reps > 2 ? 2 : reps, t_zauto,
+    BIG_BATCH * A / t_zauto / 1e9, BIG_BATCH, t_zsmall, BIG_BATCH * A / t_zsmall / 1e9, t_cv, A / t_cv / 1e6,
+    ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on, z_auto);
   if (n < 0 || n >= (int)sizeof rep) return fail("report", "too long for its buffer");
   fwrite(rep, 1, (size_t)n, stdout);
   if (out) {
@@ -331,6 +373,7 @@ int main(int argc, char **argv) {
   free(batch);
   free(mixed);
   free(deep);
+  free(big);
   fmt_decoder_free(dec);
   fmt_tr_free(r);
   return 0;
