@@ -171,9 +171,14 @@ typedef struct cs_cache {
                                     times ways for CS_POL_SET_PER_WAY */
   uint8_t *cache_state;          /* [ops->cache_state] */
   cs_map *where;                 /* line -> slot, when ways > CS_LINEAR_WAYS */
+  void *block;                   /* the arrays above, in one block */
+  size_t block_bytes;            /* its size (cs_cache_block_bytes) */
+  int owns_block;                /* 1: cs_cache_free frees it; 0: a slice of
+                                    the caller's arena */
   uint64_t *fill;                /* [sets] valid ways of each set */
   uint32_t *last;                /* [sets] the way last hit or filled */
   uint64_t rng;                  /* state of the seeded generator */
+  uint64_t seed;                 /* its seed, where cs_cache_reset puts it */
   uint64_t clock;                /* accesses so far (policies may use it) */
   uint64_t hits, misses;         /* counters */
 } cs_cache;
@@ -225,11 +230,19 @@ static inline const cs_policy_ops *cs_level_policy(const cs_level_cfg *l) {
 /* Create a cache of the level's geometry and policy (ops from l, or LRU). */
 cs_status cs_cache_check(const cs_level_cfg *l);
 cs_status cs_cache_create(const cs_level_cfg *l, cs_cache **out);
+/* The same with its arrays in block, cs_cache_block_bytes(l) bytes (64-byte
+** aligned) that the caller owns and frees after the cache; NULL: the
+** cache allocates its own, as cs_cache_create. */
+cs_status cs_cache_create_in(const cs_level_cfg *l, void *block, cs_cache **out);
+size_t cs_cache_block_bytes(const cs_level_cfg *l);
 /* The bytes of state a cache of l (cs_cache_check passed) takes: its tags,
 ** fill counts, last ways, the policy's arrays and, past CS_LINEAR_WAYS
 ** ways, about what its map takes.  The runner sizes its blocks by it. */
 uint64_t cs_cache_state_bytes(const cs_level_cfg *l);
 void cs_cache_free(cs_cache *c);
+/* Back to the state cs_cache_create gives, in the same memory: every way
+** empty, counters 0, the generator at its seed. */
+void cs_cache_reset(cs_cache *c);
 
 /* The set of a line. */
 static inline uint64_t cs_cache_set(const cs_cache *c, uint64_t line) {

@@ -207,6 +207,10 @@ typedef struct runner {
                                     reads of depths no stream wants */
   consumer *cons;
   size_t ncons;
+  void *arena;                   /* the replayed caches' arrays, all in one
+                                    block (huge pages: a batch of many small
+                                    caches first-touches tens of megabytes) */
+  size_t arena_bytes;
   cs_map *twins;                 /* cache_key -> the consumer planned first
                                     for that cache on that stream (plan_level
                                     step 6), when analytic decisions are on */
@@ -607,17 +611,14 @@ static void pick_block(runner *R) {
 /* The pass                                                               */
 /* ---------------------------------------------------------------------- */
 
+/* Room for n entries in a stream's buffers (through fmt_grow: a big
+** block's 8 MB a stream come in huge pages). */
 static cs_status stream_reserve(stream *s, size_t n) {
   if (n <= s->cap) return CS_OK;
-  uint64_t *p = realloc(s->buf, n * sizeof *p);
-  if (!p) return CS_E_NOMEM;
-  s->buf = p;
-  if (s->need_sd) {
-    uint64_t *q = realloc(s->dist, n * sizeof *q);
-    if (!q) return CS_E_NOMEM;
-    s->dist = q;
-  }
-  s->cap = n;
+  size_t cb = s->cap, cd = s->cap;
+  if (fmt_grow((void **)&s->buf, &cb, n, sizeof *s->buf)) return CS_E_NOMEM;
+  if (s->need_sd && fmt_grow((void **)&s->dist, &cd, n, sizeof *s->dist)) return CS_E_NOMEM;
+  s->cap = cb;
   return CS_OK;
 }
 
@@ -1474,6 +1475,7 @@ static void runner_free(runner *R) {
   }
   free(R->streams);
   for (size_t i = 0; i < R->ncons; i++) cs_cache_free(R->cons[i].cache);
+  cs_big_free(R->arena, R->arena_bytes);
   free(R->cons);
   cs_map_free(R->twins);
   free(R->dec);
@@ -1507,14 +1509,26 @@ static int unit_invariants(const runner *R) {
 
 /* A fresh cache for every consumer that replays one, at the start of each
 ** unit (caches are private to a unit). */
+/* The replayed caches of a unit: made in one arena for the first unit,
+** reset in place for the next ones. */
 static cs_status make_caches(runner *R) {
+  if (R->arena) {
+    for (size_t i = 0; i < R->ncons; i++)
+      if (R->cons[i].cache) cs_cache_reset(R->cons[i].cache);
+    return CS_OK;
+  }
+  size_t bytes = 0;
+  for (size_t i = 0; i < R->ncons; i++)
+    if (R->cons[i].how == CS_HOW_SIMULATED) bytes += cs_cache_block_bytes(&R->cons[i].cfg);
+  if (!(R->arena = cs_big_calloc(bytes))) return CS_E_NOMEM;
+  R->arena_bytes = bytes;
+  char *at = R->arena;
   for (size_t i = 0; i < R->ncons; i++) {
     consumer *c = &R->cons[i];
     if (c->how != CS_HOW_SIMULATED) continue;
-    cs_cache_free(c->cache);
-    c->cache = NULL;
-    cs_status st = cs_cache_create(&c->cfg, &c->cache);
+    cs_status st = cs_cache_create_in(&c->cfg, at, &c->cache);
     if (st) return st;
+    at += cs_cache_block_bytes(&c->cfg);
   }
   return CS_OK;
 }
