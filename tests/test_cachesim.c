@@ -35,7 +35,8 @@
 **      reference (a run's fast paths depend on the mix of its configs).
 **   6. Bad traces: a truncated file, and a corrupt payload byte in the
 **      middle of a later unit; the run fails with CS_E_TRACE and returns
-**      no run.  Impossible geometries fail before any pass.
+**      no run.  Impossible geometries, and a block beyond the largest
+**      chunk, fail before any pass.
 **   7. Windows: one chunk of over 2 x 64 Ki reads, decoded in several
 **      windows of whole rays with a ray longer than a window, under LRU,
 **      SRRIP and OPT on the geometries of case 1; then with blocks of 1,
@@ -1110,6 +1111,13 @@ static void test_bad(void) {
   run = run_path(path, &g, 1, 0, 1, 1, &st, &d);
   T_EQ_INT(st, CS_E_GEOMETRY);
   T_CHECK(run == NULL);
+  /* A block beyond the largest chunk is refused, with one line. */
+  g.deflt.lines = 16;
+  run_path_block = FMT_CHUNK_MAX_ACCESSES + 1;
+  run = run_path(path, &g, 1, 0, 1, 1, &st, &d);
+  run_path_block = 0;
+  T_EQ_INT(st, CS_E_VALUE);
+  T_CHECK(run == NULL && d.msg[0] && !strchr(d.msg, '\n'));
   unlink(path);
   mt_free(m);
 }
