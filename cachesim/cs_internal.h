@@ -281,4 +281,18 @@ static inline uint64_t cs_rand(uint64_t *state) {
   return cs_mix64(*state += 0x9e3779b97f4a7c15ull);
 }
 
+/* Population count.  Without a popcnt instruction in the target (the
+** default x86-64 baseline has none) __builtin_popcountll is a library
+** call; the inline bit-slicing version is several times faster then. */
+static inline unsigned cs_popcount64(uint64_t x) {
+#if defined(__POPCNT__) || !defined(__x86_64__)
+  return (unsigned)__builtin_popcountll(x);
+#else
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+  return (unsigned)((x * 0x0101010101010101ull) >> 56);
+#endif
+}
+
 #endif /* OCTRACE_CS_INTERNAL_H */

@@ -98,20 +98,6 @@ struct cs_sd {
 
 static inline uint64_t sd_lowbit(uint64_t i) { return i & (~i + 1); }
 
-/* Population count.  Without a popcnt instruction in the target (the
-** default x86-64 baseline has none) __builtin_popcountll is a library
-** call; the inline bit-slicing version is several times faster then. */
-static inline uint64_t sd_popcount(uint64_t x) {
-#if defined(__POPCNT__) || !defined(__x86_64__)
-  return (uint64_t)__builtin_popcountll(x);
-#else
-  x = x - ((x >> 1) & 0x5555555555555555ull);
-  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
-  x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
-  return (x * 0x0101010101010101ull) >> 56;
-#endif
-}
-
 /* Dead slots among the words [a, b) through the tree (a <= b).  The two
 ** prefix walks P(b) - P(a) meet at the common prefix of a and b, so nearby
 ** words cost few steps. */
@@ -134,9 +120,9 @@ static inline uint64_t sd_dead(const cs_sd *s, uint64_t l, uint64_t r) {
   if (l >= r) return 0;
   uint64_t wl = l >> 6, wr = (r - 1) >> 6;
   uint64_t lo = ~0ull << (l & 63), hi = ~0ull >> (63 - ((r - 1) & 63));
-  if (wl == wr) return sd_popcount(s->dead[wl] & lo & hi);
-  return sd_popcount(s->dead[wl] & lo) +
-         sd_popcount(s->dead[wr] & hi) +
+  if (wl == wr) return cs_popcount64(s->dead[wl] & lo & hi);
+  return cs_popcount64(s->dead[wl] & lo) +
+         cs_popcount64(s->dead[wr] & hi) +
          sd_tree_range(s, wl + 1, wr);
 }
 
@@ -155,7 +141,7 @@ static int sd_check_before(const cs_sd *s) {
   for (uint64_t i = 1; i <= s->words; i++) {
     uint64_t n = 0;
     for (uint64_t w = i - sd_lowbit(i); w < i; w++)
-      n += sd_popcount(s->dead[w]);
+      n += cs_popcount64(s->dead[w]);
     if (n != s->tree[i]) return 0;
   }
   return s->now - sd_dead(s, 0, s->now) == cs_map_size(s->last);
@@ -220,7 +206,7 @@ static void sd_compact(cs_sd *s) {
   uint64_t run = 0;
   for (uint64_t w = 0; w < s->words; w++) {
     s->tree[w] = (uint32_t)run;
-    run += 64 - sd_popcount(s->dead[w]);
+    run += 64 - cs_popcount64(s->dead[w]);
   }
   assert(run == f);
 
@@ -229,7 +215,7 @@ static void sd_compact(cs_sd *s) {
   for (uint64_t *v; (v = cs_map_next(s->last, &pos, NULL));) {
     uint64_t t = *v, w = t >> 6;
     uint64_t below = ~s->dead[w] & ((1ull << (t & 63)) - 1);
-    *v = s->tree[w] + sd_popcount(below);
+    *v = s->tree[w] + cs_popcount64(below);
   }
 
   /* 3. */

@@ -46,7 +46,7 @@ static inline void pol_fill(cs_cache *c, uint64_t set, uint64_t way, uint64_t nu
 static inline void pk_touch(uint32_t *w, unsigned way, unsigned W) {
   const uint32_t all = (1u << W) - 1, b = 1u << way;
   if (*w & b) return;
-  if ((unsigned)__builtin_popcount(*w & all) + 1 == W) *w &= ~all;
+  if (cs_popcount64(*w & all) + 1 == W) *w &= ~all;
   *w |= b;
 }
 static inline void pk_hit(cs_cache *c, uint64_t set, uint32_t *w, unsigned way, unsigned W) {
