@@ -245,7 +245,7 @@ typedef struct cs_run_opts {
   uint32_t block;                /* reads split and replayed at a time: 0
                                     (default) picks 65536, or 2^20 when the
                                     replayed caches take more than 16 MiB
-                                    together (cachesim/run.c, CS_BLOCK);
+                                    together (CS_BLOCK, cs_internal.h);
                                     else 1..2^22 (tests, benchmarks).  The
                                     results are the same for any block */
 } cs_run_opts;

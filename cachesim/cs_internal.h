@@ -35,12 +35,12 @@
 ** state is read back from memory once a block, and when the caches of a
 ** run take more than CS_BLOCK_STATE bytes together that costs more than
 ** the streams do: such a run takes blocks of CS_BLOCK_BIG reads.  Defaults
-** 16 MiB and 2^20: on the bunny benchmark trace, 768 configs of 8
-** policies (113 MB) ran in 1.84 s instead of 2.48 and 3072 configs in 10.5
-** instead of 14.8 (4 Mi reads: 1.82 s, with 45 MB more of streams); 64
-** LRU configs, whose pass keeps no cache state, are 15% slower with big
-** blocks and keep small ones; 64 LRU and SRRIP configs (about 20 MB)
-** were the same either way. */
+** 16 MiB and 2^20: on the bunny benchmark trace, 768 configs of LRU and
+** SRRIP (113 MB resident) ran in 1.84 s instead of 2.48 (4 Mi reads: 1.82
+** s, with 45 MB more of streams) and 3072 configs of 8 policies in 10.5
+** instead of 14.8; 64 LRU configs, whose pass keeps no cache state, are
+** 15% slower with big blocks and keep small ones; 64 LRU and SRRIP
+** configs (about 20 MB) were the same either way. */
 #define CS_BLOCK 65536u
 #define CS_BLOCK_BIG (1u << 20)
 #define CS_BLOCK_STATE (16ull << 20)
@@ -171,12 +171,13 @@ typedef struct cs_cache {
                                     times ways for CS_POL_SET_PER_WAY */
   uint8_t *cache_state;          /* [ops->cache_state] */
   cs_map *where;                 /* line -> slot, when ways > CS_LINEAR_WAYS */
-  void *block;                   /* the arrays above, in one block */
+  uint64_t *fill;                /* [sets] valid ways of each set */
+  uint32_t *last;                /* [sets] the way last hit or filled */
+  void *block;                   /* tag, fill, last and the three state
+                                    arrays, in one block (cache.c) */
   size_t block_bytes;            /* its size (cs_cache_block_bytes) */
   int owns_block;                /* 1: cs_cache_free frees it; 0: a slice of
                                     the caller's arena */
-  uint64_t *fill;                /* [sets] valid ways of each set */
-  uint32_t *last;                /* [sets] the way last hit or filled */
   uint64_t rng;                  /* state of the seeded generator */
   uint64_t seed;                 /* its seed, where cs_cache_reset puts it */
   uint64_t clock;                /* accesses so far (policies may use it) */

@@ -1507,9 +1507,8 @@ static int unit_invariants(const runner *R) {
 }
 #endif
 
-/* A fresh cache for every consumer that replays one, at the start of each
-** unit (caches are private to a unit). */
-/* The replayed caches of a unit: made in one arena for the first unit,
+/* The caches of the consumers that replay one, at the start of each unit
+** (caches are private to a unit): made in one arena for the first unit,
 ** reset in place for the next ones. */
 static cs_status make_caches(runner *R) {
   if (R->arena) {
