@@ -34,7 +34,9 @@
 ** meetings, larger ones more cache misses.  But each replayed cache's
 ** state is read back from memory once a block, and when the caches of a
 ** run take more than CS_BLOCK_STATE bytes together that costs more than
-** the streams do: such a run takes blocks of CS_BLOCK_BIG reads.  Defaults
+** the streams do: such a run takes bigger blocks, up to CS_BLOCK_BIG reads
+** and as long as its streams take no more memory than its caches (run.c,
+** pick_block).  Defaults
 ** 16 MiB and 2^20: on the bunny benchmark trace, 768 configs of LRU and
 ** SRRIP (113 MB resident) ran in 1.84 s instead of 2.48 (4 Mi reads: 1.82
 ** s, with 45 MB more of streams) and 3072 configs of 8 policies in 10.5

@@ -595,16 +595,22 @@ static cs_status group_aa(runner *R) {
 }
 
 /* After planning: the block size, the caller's, or by the state of the
-** caches that will be replayed (see CS_BLOCK). */
+** caches that will be replayed (see CS_BLOCK): past CS_BLOCK_STATE, the
+** largest power of two up to CS_BLOCK_BIG whose streams (8 bytes a read,
+** 16 with stack distances) take no more than the caches do, so that big
+** blocks at most double a run's memory. */
 static void pick_block(runner *R) {
+  R->block = CS_BLOCK;
   if (R->opts->block) {
     R->block = R->opts->block;
     return;
   }
-  uint64_t bytes = 0;
+  uint64_t bytes = 0, per_read = 0;
   for (size_t i = 0; i < R->ncons; i++)
     if (R->cons[i].how == CS_HOW_SIMULATED) bytes += cs_cache_state_bytes(&R->cons[i].cfg);
-  R->block = bytes > CS_BLOCK_STATE ? CS_BLOCK_BIG : CS_BLOCK;
+  for (size_t i = 0; i < R->nstreams; i++) per_read += R->streams[i].need_sd ? 16 : 8;
+  if (bytes <= CS_BLOCK_STATE || !per_read) return;
+  while (R->block < CS_BLOCK_BIG && (uint64_t)R->block * 2 * per_read <= bytes) R->block *= 2;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -621,7 +621,7 @@ static void test_windows(void) {
       cs_run_free(run_all_modes(what, path, cf, n, m, ref));
       if (!strcmp(pols[k], "srrip")) {
         /* And with one cache that alone takes more than CS_BLOCK_STATE at
-        ** the deepest depth: the runner takes big blocks for all. */
+        ** the deepest depth: the runner takes bigger blocks for all. */
         cs_config *bal = &cf[n];
         cs_config_init(bal, "ballast");
         bal->deflt = cf[0].deflt;
