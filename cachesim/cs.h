@@ -243,9 +243,9 @@ typedef struct cs_run_opts {
                                     run on a 16 M-read trace).  Not used
                                     by two runs at once. */
   uint32_t block;                /* reads split and replayed at a time: 0
-                                    (default) picks 65536, or 2^20 when the
-                                    replayed caches take more than 16 MiB
-                                    together (CS_BLOCK, cs_internal.h);
+                                    (default) picks 65536, or up to 2^20
+                                    when the replayed caches take more than
+                                    16 MiB together (CS_BLOCK, cs_internal.h);
                                     else 1..2^22 (tests, benchmarks).  The
                                     results are the same for any block */
 } cs_run_opts;
