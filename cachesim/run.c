@@ -596,9 +596,11 @@ static cs_status group_aa(runner *R) {
 
 /* After planning: the block size, the caller's, or by the state of the
 ** caches that will be replayed (see CS_BLOCK): past CS_BLOCK_STATE, the
-** largest power of two up to CS_BLOCK_BIG whose streams (8 bytes a read,
-** 16 with stack distances) take no more than the caches do, so that big
-** blocks at most double a run's memory. */
+** largest power of two up to CS_BLOCK_BIG whose streams take no more
+** memory than the caches do, so that big blocks at most double a run's
+** memory.  A read goes to the streams of its depth (and the unified
+** ones), 8 bytes in each, 16 with stack distances; the bound is the
+** depth whose streams take most, as if every read were there. */
 static void pick_block(runner *R) {
   R->block = CS_BLOCK;
   if (R->opts->block) {
@@ -608,7 +610,13 @@ static void pick_block(runner *R) {
   uint64_t bytes = 0, per_read = 0;
   for (size_t i = 0; i < R->ncons; i++)
     if (R->cons[i].how == CS_HOW_SIMULATED) bytes += cs_cache_state_bytes(&R->cons[i].cfg);
-  for (size_t i = 0; i < R->nstreams; i++) per_read += R->streams[i].need_sd ? 16 : 8;
+  for (unsigned d = 0; d < R->depth; d++) {
+    uint64_t b = 0;
+    for (size_t i = 0; i < R->nstreams; i++)
+      if (R->streams[i].level < 0 || R->streams[i].level == (int)d)
+        b += R->streams[i].need_sd ? 16 : 8;
+    if (b > per_read) per_read = b;
+  }
   if (bytes <= CS_BLOCK_STATE || !per_read) return;
   while (R->block < CS_BLOCK_BIG && (uint64_t)R->block * 2 * per_read <= bytes) R->block *= 2;
 }
