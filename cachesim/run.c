@@ -1541,7 +1541,7 @@ static cs_status make_caches(runner *R) {
     if (c->how != CS_HOW_SIMULATED) continue;
     cs_status st = cs_cache_create_in(&c->cfg, at, &c->cache);
     if (st) return st;
-    at += cs_cache_block_bytes(&c->cfg);
+    at += c->cache->block_bytes;
   }
   return CS_OK;
 }

@@ -23,6 +23,10 @@
 
 #include "fmt.h"
 
+/* An error line (fmt_cli_fail: one line, whatever the arguments hold),
+** then `code`. */
+#define die(code, ...) fmt_cli_fail((code), "traceinfo", __VA_ARGS__)
+
 static const char *const ASSIGN[] = {"block", "interleave", "octant"};
 static const char *const TRAVERSAL[] = {"ordered", "thesis", "restart", "shortstack"};
 static const char *const PRECISION[] = {"float", "double", "fixed", "exact"};
@@ -35,7 +39,7 @@ static void usage(FILE *f) {
 
 static int fail(const char *path, const fmt_error *e) {
   char buf[256];
-  return fmt_cli_fail(1, "traceinfo", "%s: %s", path, fmt_error_format(e, buf, sizeof buf));
+  return die(1, "%s: %s", path, fmt_error_format(e, buf, sizeof buf));
 }
 
 static void print3(const char *key, const double v[3]) {
@@ -121,7 +125,7 @@ static int dump(const char *path, fmt_trace_reader *r) {
   }
   fmt_decoder_free(d);
   if (fflush(stdout)) {
-    return fmt_cli_fail(1, "traceinfo", "<stdout>: %s", strerror(errno));
+    return die(1, "<stdout>: %s", strerror(errno));
   }
   return 0;
 }
@@ -137,20 +141,20 @@ int main(int argc, char **argv) {
     else if (!strcmp(a, "--units")) per_unit = 1;
     else if (!strcmp(a, "--threads")) {
       char *end;
-      if (i + 1 >= argc) return fmt_cli_fail(2, "traceinfo", "--threads needs a value");
+      if (i + 1 >= argc) return die(2, "--threads needs a value");
       errno = 0;
       unsigned long v = strtoul(argv[++i], &end, 10);
       if (*end || errno || v > 256 || argv[i][0] == '-') {
-        return fmt_cli_fail(2, "traceinfo", "--threads: '%s' is not a number in 0..256", argv[i]);
+        return die(2, "--threads: '%s' is not a number in 0..256", argv[i]);
       }
       threads = (unsigned)v;
     } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(stdout); return 0; }
-    else if (a[0] == '-' && a[1]) return fmt_cli_fail(2, "traceinfo", "unknown option '%s' (see --help)", a);
-    else if (path) return fmt_cli_fail(2, "traceinfo", "more than one FILE ('%s')", a);
+    else if (a[0] == '-' && a[1]) return die(2, "unknown option '%s' (see --help)", a);
+    else if (path) return die(2, "more than one FILE ('%s')", a);
     else path = a;
   }
   if (argc < 2) { usage(stderr); return 2; }
-  if (!path) return fmt_cli_fail(2, "traceinfo", "no FILE given (see --help)");
+  if (!path) return die(2, "no FILE given (see --help)");
 
   fmt_trace_reader *r;
   fmt_error e;

@@ -274,9 +274,10 @@ int main(int argc, char **argv) {
   cs_config *big = calloc(BIG_BATCH, sizeof *big);
   if (!big || batch_policies(big, big_d)) return fail("batch", "could not build the big batch");
   uint64_t z_auto, z_small;
-  double t_zauto = time_run(r, big, BIG_BATCH, 1, 0, reps > 2 ? 2 : reps, &z_auto);
+  const int big_reps = reps > 2 ? 2 : reps;
+  double t_zauto = time_run(r, big, BIG_BATCH, 1, 0, big_reps, &z_auto);
   run_block = 65536;
-  double t_zsmall = time_run(r, big, BIG_BATCH, 1, 0, reps > 2 ? 2 : reps, &z_small);
+  double t_zsmall = time_run(r, big, BIG_BATCH, 1, 0, big_reps, &z_small);
   run_block = 0;
   if (z_auto != z_small) return fail("batch", "the block size changed the misses");
 
@@ -355,7 +356,7 @@ int main(int argc, char **argv) {
     t_dec, A / t_dec / 1e6, t_fresh, A / t_fresh / 1e6, t_on, A / t_on / 1e6, t_off, A / t_off / 1e6, t_3c, A / t_3c / 1e6,
     polrows, t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
     t_xoff, 64 * A / t_xoff / 1e9, deep_d, t_yon, 64 * A / t_yon / 1e9, t_yoff,
-    64 * A / t_yoff / 1e9, BIG_BATCH, big_d, reps > 2 ? 2 : reps, t_zauto,
+    64 * A / t_yoff / 1e9, BIG_BATCH, big_d, big_reps, t_zauto,
     BIG_BATCH * A / t_zauto / 1e9, BIG_BATCH, t_zsmall, BIG_BATCH * A / t_zsmall / 1e9, t_cv, A / t_cv / 1e6,
     ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on, z_auto);
   if (n < 0 || n >= (int)sizeof rep) return fail("report", "too long for its buffer");
