@@ -78,7 +78,8 @@ uint64_t cs_cache_state_bytes(const cs_level_cfg *l) {
   layout_t y;
   layout(l, &y);
   uint64_t b = y.total;
-  if (y.ways > CS_LINEAR_WAYS) b += y.sets * y.ways * 2 * 16; /* the map: about two 16-byte slots a line */
+  if (y.ways > CS_LINEAR_WAYS)
+    b += y.sets * y.ways * 2 * 16;           /* the map: about two 16-byte slots a line */
   return b;
 }
 

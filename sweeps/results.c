@@ -184,8 +184,10 @@ static char **split_lines(char *buf, size_t len, size_t *nl, int *partial) {
   size_t cap = 1024, n = 0;
   char **v = malloc(cap * sizeof *v);
   *partial = 0;
+  *nl = 0;
+  if (!v) return NULL;
   char *p = buf, *end = buf + len;
-  while (v && p < end) {
+  while (p < end) {
     char *nlp = memchr(p, '\n', (size_t)(end - p));
     if (!nlp) { *partial = 1; break; }
     *nlp = 0;

@@ -788,7 +788,8 @@ int main(int argc, char **argv) {
   if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout); return 0; }
   static const char *const commands[] = {"plan", "run", "export", "job", "merge", "analyze"};
   int known = 0;
-  for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++) known |= !strcmp(cmd, commands[i]);
+  for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+    known |= !strcmp(cmd, commands[i]);
   if (!known) return die(2, "unknown command '%s' (plan, run, export, job, merge, analyze)", cmd);
   if (!find_tools()) return die(1, "cannot find the octrace tools (/proc/self/exe)");
   if (!strcmp(cmd, "analyze")) {

@@ -142,7 +142,8 @@ static int rm_one(const char *p, const struct stat *sb, int flag, struct FTW *ft
 /* ---- 1. status strings ---------------------------------------------- */
 
 /* fmt_vline through a variadic front, as its callers use it. */
-static char *vline(char *dst, size_t cap, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static char *vline(char *dst, size_t cap, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 static char *vline(char *dst, size_t cap, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);

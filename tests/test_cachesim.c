@@ -636,7 +636,8 @@ static void test_windows(void) {
         int simulated = 0;
         for (size_t i = 0; run && i < cs_run_result_count(run); i++) {
           const cs_result *x = cs_run_result(run, i);
-          simulated |= x->config == n && x->level == (int)m->depth - 1 && x->how == CS_HOW_SIMULATED;
+          simulated |= x->config == n && x->level == (int)m->depth - 1 &&
+                       x->how == CS_HOW_SIMULATED;
         }
         T_CHECK(simulated);
         cs_run_free(run);
