@@ -76,6 +76,8 @@ typedef struct TN(ctx) {
   tg_reads *rd;
   int err;                /* TG_E_* once a read could not be stored */
   uint32_t steps;
+  int listed;             /* some node took the list (a tie): a hit does
+                             not end the traversal at once */
   T best_t;               /* entry of the best hit so far, +inf when none */
   uint64_t best;          /* its code, UINT64_MAX when none */
   uint8_t best_face;
@@ -149,29 +151,35 @@ static int TN(push_read)(TN(ctx) *c, uint64_t code) {
 **
 ** The list, on a tie: every non-empty child is tested as step 3 says and
 ** the kept ones are sorted by (entry, octant). */
-static void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex) {
-  unsigned first = 0, tie = 0, nev = 0, ax[3];
+static inline __attribute__((always_inline)) void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex,
+                                                           const int allmov, const unsigned negm) {
+  unsigned first = 0, tie = 0, nev = 0, ab[3];
+  T tt[3];
   /* 2.  The mid-plane times; the first child and the crossings inside
-  ** (ten, tex), in time order (ax). */
+  ** (ten, tex), in time order (tt, with ab the axis bit of each). */
   for (int a = 0; a < 3; a++) {
     const double mid = f->lm[a][1] = f->lm[a][0] + h;
-    if (c->moving[a]) {
+    if (allmov || c->moving[a]) {
       const T tm = f->ts[a][1] = TPLANE(c, mid, a);
-      const unsigned fb = c->neg[a]; /* the half crossed first */
+      const unsigned fb = negm >> a & 1u; /* the half crossed first */
+      /* Where a comparison has already ruled out "less", equality is
+      ** "not greater": one compare instead of two. */
       if (TLT(c, tm, ten)) {
         first |= (fb ^ 1u) << a;
       } else {
         first |= fb << a;
         if (TLT(c, tm, tex)) {
-          tie |= TEQ(c, tm, ten);
+          tie |= !TGT(c, tm, ten);
           unsigned j = nev++;
-          for (; j > 0 && !TLT(c, f->ts[ax[j - 1]][1], tm); j--) {
-            tie |= TEQ(c, f->ts[ax[j - 1]][1], tm);
-            ax[j] = ax[j - 1];
+          for (; j > 0 && !TLT(c, tt[j - 1], tm); j--) {
+            tie |= !TGT(c, tt[j - 1], tm);
+            tt[j] = tt[j - 1];
+            ab[j] = ab[j - 1];
           }
-          ax[j] = (unsigned)a;
+          tt[j] = tm;
+          ab[j] = 1u << a;
         } else {
-          tie |= TEQ(c, tm, tex);
+          tie |= !TGT(c, tm, tex);
         }
       }
     } else {
@@ -189,14 +197,14 @@ static void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex) {
     unsigned oct = first;
     T en = ten;
     for (unsigned k = 0;; k++) {
-      const T ex = k < nev ? f->ts[ax[k]][1] : tex;
+      const T ex = k < nev ? tt[k] : tex;
       assert(!TGT(c, en, ex));
       f->cs[n].entry = en;
       f->cs[n].exit = ex;
       f->cs[n].oct = oct;
       n += mask >> oct & 1;
       if (k == nev) break;
-      oct ^= 1u << ax[k];
+      oct ^= ab[k];
       en = ex;
     }
     f->n = n;
@@ -205,6 +213,7 @@ static void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex) {
 
   /* 3. The list: per axis and half, the interval [E, X] of the ray in it;
   ** each non-empty child kept if entry <= exit. */
+  c->listed = 1;
   T E[3][2], X[3][2];
   for (int a = 0; a < 3; a++) {
     if (c->moving[a]) {
@@ -245,8 +254,10 @@ static void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex) {
 ** deepest frame's next candidate (step 5), pushing a frame for an
 ** internal child and popping a frame whose candidates are used up or
 ** cannot beat the best hit. */
-static void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex) {
+static inline __attribute__((always_inline)) void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex,
+                                                           const int allmov) {
   const tg_svo *s = c->s;
+  const unsigned negm = c->neg[0] | c->neg[1] << 1 | c->neg[2] << 2;
   const unsigned D = c->D;
   TN(frame) *f = st;
   unsigned depth = 0;                   /* f's */
@@ -258,7 +269,7 @@ static void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex) {
   f->idx = 0;
   f->mask = s->mask[0][0];
   f->lm[0][0] = f->lm[1][0] = f->lm[2][0] = 0;
-  TN(enter)(c, f, h, ten, tex);
+  TN(enter)(c, f, h, ten, tex, allmov, negm);
   for (;;) {
     /* 5. */
     if (f->i == f->n) {
@@ -292,6 +303,10 @@ static void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex) {
         const T tin = f->ts[a][(oct >> a & 1) ^ c->neg[a]];
         if (TEQ(c, tin, en) && TGT(c, tin, TZERO)) { c->best_face = (uint8_t)(2 * a + (int)c->neg[a]); break; }
       }
+      /* Without a tie on the way every candidate left starts after this
+      ** one ends (the sequence's intervals have positive length and
+      ** nest), so none can beat it: the frames need not be popped. */
+      if (!c->listed) return;
       continue;
     }
     /* 1, for the child. */
@@ -301,15 +316,19 @@ static void TN(visit)(TN(ctx) *c, TN(frame) *st, T ten, T tex) {
     g->code = child;
     g->idx = s->first[depth][f->idx] + tg_rank8(f->mask, oct);
     g->mask = s->mask[cd][g->idx];
-    for (int a = 0; a < 3; a++) {
-      const unsigned b = oct >> a & 1, k = b ^ c->neg[a];
-      g->lm[a][0] = f->lm[a][b];
-      g->ts[a][0] = f->ts[a][k];
-      g->ts[a][2] = f->ts[a][k + 1];
-    }
+    const unsigned kb = oct ^ negm; /* per axis: the child is in the half crossed second */
+    g->lm[0][0] = f->lm[0][oct & 1];
+    g->lm[1][0] = f->lm[1][oct >> 1 & 1];
+    g->lm[2][0] = f->lm[2][oct >> 2];
+    g->ts[0][0] = f->ts[0][kb & 1];
+    g->ts[0][2] = f->ts[0][(kb & 1) + 1];
+    g->ts[1][0] = f->ts[1][kb >> 1 & 1];
+    g->ts[1][2] = f->ts[1][(kb >> 1 & 1) + 1];
+    g->ts[2][0] = f->ts[2][kb >> 2];
+    g->ts[2][2] = f->ts[2][(kb >> 2) + 1];
     h *= 0.5;
     depth = cd;
-    TN(enter)(c, g, h, en, ex);
+    TN(enter)(c, g, h, en, ex, allmov, negm);
     f = g;
   }
 }
@@ -355,7 +374,10 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
     if (c.moving[1] && TGT(&c, fr[0].ts[1][0], ren)) ren = fr[0].ts[1][0];
     if (c.moving[2] && TGT(&c, fr[0].ts[2][0], ren)) ren = fr[0].ts[2][0];
     if (TLT(&c, ren, TZERO)) ren = TZERO;
-    TN(visit)(&c, fr, ren, ex);
+    if (c.moving[0] && c.moving[1] && c.moving[2])
+      TN(visit)(&c, fr, ren, ex, 1);
+    else
+      TN(visit)(&c, fr, ren, ex, 0);
   }
   hit->steps = c.steps;
   if (c.err) {
