@@ -54,6 +54,18 @@
 ** Together these made the double traversal about 10% faster on the bunny
 ** benchmark; the same rays go through every precision unchanged (the
 ** shortcut only compares times, as steps 3 and 4 would).
+**
+** Three more shortcuts, none of which changes a read or a hit:
+**   - visit() and enter() are inlined and compiled twice, once for a ray
+**     that moves on every axis (the parallel-axis tests drop out) and once
+**     for any ray;
+**   - where one comparison of two times has already ruled out "less",
+**     "equal" is tested as "not greater", one compare instead of two;
+**   - a hit ends the visit at once when no node on the ray took the list
+**     (see visit()), instead of popping every frame to find that no
+**     candidate left can beat it.
+** With them the bunny benchmark went from about 14.0 to 16.2 Mrays/s
+** (results/bench/README.md, ninth session).
 */
 
 #ifdef TSCALAR
@@ -303,9 +315,12 @@ static inline __attribute__((always_inline)) void TN(visit)(TN(ctx) *c, TN(frame
         const T tin = f->ts[a][(oct >> a & 1) ^ c->neg[a]];
         if (TEQ(c, tin, en) && TGT(c, tin, TZERO)) { c->best_face = (uint8_t)(2 * a + (int)c->neg[a]); break; }
       }
-      /* Without a tie on the way every candidate left starts after this
-      ** one ends (the sequence's intervals have positive length and
-      ** nest), so none can beat it: the frames need not be popped. */
+      /* Without a tie on the way (no node of this ray took the list),
+      ** every frame's candidates came from the sequence, so a candidate
+      ** left in any frame is entered where the one before it, which holds
+      ** this voxel, is left; intervals of the sequence have positive
+      ** length and nest, so that is after this voxel's entry and no
+      ** candidate left can beat it: the frames need not be popped. */
       if (!c->listed) return;
       continue;
     }
