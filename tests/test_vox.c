@@ -14,8 +14,10 @@
 ** and the solid fill against analytic counts (cube, cube with a cavity) and
 ** against CGAL's Side_of_triangle_mesh (octahedron, sphere, tilted cube,
 ** bunny).  Also: tables, hash definition, placement, thread independence,
-** write/read round trip, byte-identical rewrites, every reader check, and
-** library error statuses.
+** write/read round trip, byte-identical rewrites, every reader check,
+** library error statuses, and the size estimate behind max_voxels (near the
+** true counts of the bunny and the cube, surface and solid, and a scene
+** above the limit refused with nothing made).
 **
 ** Data comes from OCTRACE_TESTDATA; catalogue meshes are extracted into
 ** $OCTRACE_CACHE, which ctest points into the build tree.
@@ -1049,6 +1051,89 @@ static void test_reader_errors(void) {
 
 /* ---- 6. meshes, catalogue, errors ---- */
 
+/* vox_estimate against true counts, and max_voxels.  The bounds are loose
+** on purpose: the estimate only has to tell a scene that fits in memory
+** from one that cannot, and the header of VOX_DEFAULT_MAX_VOXELS quotes
+** 1.1-1.6 at depth 10 on the catalogue. */
+static void test_estimate(void) {
+  struct { const char *mesh; unsigned depth; int solid; double lo, hi; } cases[] = {
+      {"bunny", 9, 0, 1.0, 2.5},  {"bunny", 10, 0, 1.0, 2.0},
+      {"bunny", 8, 1, 1.0, 1.5},  {MESHES "cube.off", 6, 0, 0.9, 2.0},
+      {MESHES "cube.off", 7, 1, 1.0, 1.3},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    vox_mesh *m = cases[i].mesh[0] == '/' ? load(cases[i].mesh) : open_arg(cases[i].mesh);
+    if (!m) continue;
+    double lo[3], hi[3];
+    vox_place p;
+    vox_error e;
+    vox_mesh_bbox(m, lo, hi);
+    if (!T_EQ_INT(vox_place_fit(lo, hi, cases[i].depth, &p, &e), VOX_OK)) {
+      vox_mesh_free(m);
+      continue;
+    }
+    size_t nv = vox_mesh_vertex_count(m), nt = vox_mesh_triangle_count(m);
+    double *uvw = malloc(3 * nv * sizeof *uvw);
+    for (size_t v = 0; v < nv; v++) vox_place_to_index(&p, vox_mesh_vertices(m) + 3 * v, uvw + 3 * v);
+    const double est = vox_estimate(uvw, vox_mesh_triangles(m), nt, cases[i].solid);
+    vox_opts o;
+    vox_opts_default(&o);
+    o.depth = cases[i].depth;
+    o.solid = cases[i].solid;
+    vox_scene *s = NULL;
+    if (T_EQ_INT(vox_voxelize(m, &o, &s, &e), VOX_OK)) {
+      const double r = est / (double)vox_scene_voxel_count(s);
+      if (!T_CHECK(r >= cases[i].lo && r <= cases[i].hi))
+        fprintf(stderr, "  %s depth %u solid %d: estimate %.0f, %llu voxels\n", cases[i].mesh,
+                cases[i].depth, cases[i].solid, est, (unsigned long long)vox_scene_voxel_count(s));
+      /* Just below the estimate: refused before any work, nothing made. */
+      vox_scene_free(s);
+      s = NULL;
+      o.max_voxels = (uint64_t)est - 1;
+      T_EQ_INT(vox_voxelize(m, &o, &s, &e), VOX_E_LIMIT);
+      T_CHECK(s == NULL && strstr(e.what, "above max_voxels") != NULL);
+      o.max_voxels = 0; /* no limit */
+      if (T_EQ_INT(vox_voxelize(m, &o, &s, &e), VOX_OK)) T_CHECK(vox_scene_voxel_count(s) > 0);
+    }
+    vox_scene_free(s);
+    free(uvw);
+    vox_mesh_free(m);
+  }
+  /* The default limit, checked on the estimate alone (a broken check
+  ** would make voxelizing these run out of memory): the cube's surface at
+  ** depth 21 is far above it, at depth 10 well below. */
+  vox_opts d;
+  vox_opts_default(&d);
+  T_EQ_U64(d.max_voxels, VOX_DEFAULT_MAX_VOXELS);
+  vox_mesh *cube = load(MESHES "cube.off");
+  if (cube) {
+    for (unsigned depth = 10; depth <= 21; depth += 11) {
+      double lo[3], hi[3];
+      vox_place p;
+      vox_error e;
+      vox_mesh_bbox(cube, lo, hi);
+      T_EQ_INT(vox_place_fit(lo, hi, depth, &p, &e), VOX_OK);
+      double uvw[24];
+      for (size_t v = 0; v < 8; v++) vox_place_to_index(&p, vox_mesh_vertices(cube) + 3 * v, uvw + 3 * v);
+      const double est = vox_estimate(uvw, vox_mesh_triangles(cube), 12, 0);
+      T_CHECK(depth == 21 ? est > 1e12 : est < (double)VOX_DEFAULT_MAX_VOXELS / 10);
+    }
+    vox_mesh_free(cube);
+  }
+  /* The limit holds for index-space scenes too. */
+  double tri[9] = {0, 0, 0, 64, 0, 0, 0, 64, 64};
+  uint32_t t3[3] = {0, 1, 2};
+  vox_opts o;
+  vox_opts_default(&o);
+  o.depth = 6;
+  o.max_voxels = 100;
+  vox_scene *s = NULL;
+  vox_error e;
+  T_EQ_INT(vox_voxelize_index(tri, 3, t3, 1, &o, &s, &e), VOX_E_LIMIT);
+  T_CHECK(s == NULL);
+  T_CHECK(strcmp(vox_strerror(VOX_E_LIMIT), "scene too large") == 0);
+}
+
 static void test_meshes_and_errors(void) {
   vox_mesh *m = NULL;
   vox_error e;
@@ -1138,6 +1223,7 @@ int main(void) {
   test_roundtrip();
   test_reader_errors();
   test_meshes_and_errors();
+  test_estimate();
   const char *names[] = {"rt1.vdb", "rt2.vdb", "small.vdb", "good.vdb", "bad.vdb", "zero.off"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) unlink(tmp(names[i]));
   rmdir(tmpdir);

@@ -6,7 +6,10 @@
 **   - output bytes do not depend on --threads (1 vs 2, surface and solid)
 **     nor on the run (two runs give identical files);
 **   - error cases exit 1 (bad or empty mesh, depth 0 and 22, missing file,
-**     unknown name, unwritable output) or 2 (usage), print exactly one line
+**     unknown name, unwritable output, a scene estimated above
+**     --max-voxels: the cube at depth 6 with a limit of 1000; not the
+**     default limit, which a broken check would turn into a run out of
+**     memory) or 2 (usage, a malformed --max-voxels), print exactly one line
 **     starting "voxelize: ", and leave no output file; an existing output
 **     file survives a failed run unchanged.
 */
@@ -160,6 +163,10 @@ static void test_errors(void) {
     {{"-d", "5", "-o", out, NULL}, 2, "no input"},
     {{MESHES "cube.off", "extra", "-d", "5", "-o", out, NULL}, 2, "extra argument"},
     {{MESHES "cube.off", "-d", NULL}, 2, "option without argument"},
+    {{MESHES "cube.off", "-d", "6", "--max-voxels", "1000", "-o", out, NULL}, 1, "above max-voxels"},
+    {{MESHES "cube.off", "-d", "6", "--max-voxels", "-5", "-o", out, NULL}, 2, "negative max-voxels"},
+    {{MESHES "cube.off", "-d", "6", "--max-voxels", "18446744073709551616", "-o", out, NULL}, 2,
+     "max-voxels above 2^64 - 1"},
   };
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
     unlink(out);

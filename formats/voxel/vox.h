@@ -55,6 +55,7 @@ typedef enum vox_status {
   VOX_E_VDB,         /* OpenVDB could not read or write the file */
   VOX_E_FORMAT,      /* a scene file breaks formats/voxel/scene_vdb.md */
   VOX_E_HASH,        /* the stored voxel hash does not match the voxels */
+  VOX_E_LIMIT,       /* the scene would have more voxels than max_voxels */
   VOX_E_INTERNAL     /* an internal invariant failed (a bug) */
 } vox_status;
 
@@ -174,7 +175,21 @@ typedef struct vox_opts {
                             interior (scene_vdb.md section 4.2) */
   unsigned threads;      /* worker threads, 0 (default) = one per online CPU,
                             at most VOX_MAX_THREADS.  Only speed changes */
+  uint64_t max_voxels;   /* refuse (VOX_E_LIMIT), before any work, a scene
+                            that vox_estimate-style counting puts above this
+                            many voxels; 0 = no limit.  Default
+                            VOX_DEFAULT_MAX_VOXELS */
 } vox_opts;
+
+/* 2^29 voxels.  Building a scene peaks at about 17 bytes per voxel (the
+** bunny at depth 12: 960 MB for 57 M voxels), so this stops at about 9 GB
+** a job that would otherwise run the machine out of memory (the bunny's
+** surface at depth 14 is about 10^9 voxels, a teapot's at depth 21 about
+** 10^13), while the thesis's scenes up to depth 13 pass.  The estimate
+** counts each triangle's area, normal and perimeter; on the catalogue's
+** scenes it is 1.1-1.6 times the true count at depth 10 and nearer at
+** deeper ones. */
+#define VOX_DEFAULT_MAX_VOXELS ((uint64_t)1 << 29)
 
 #define VOX_MAX_THREADS 64
 

@@ -150,6 +150,13 @@ vox_status vox_surface(const double *uvw, size_t nverts, const uint32_t *tris,
                        size_t ntris, unsigned depth, unsigned threads,
                        vox_bset *out, vox_stats *st, vox_error *err);
 
+/* About how many voxels the scene of these index-space triangles will
+** have, from their areas, normals and perimeters (and with solid, the
+** mesh's volume), without voxelizing: vox_surface.c says how it is
+** computed and how close it comes.  For refusing a scene too large to
+** build before trying to. */
+double vox_estimate(const double *uvw, const uint32_t *tris, size_t ntris, int solid);
+
 /* Add the interior to a surface set (scene_vdb.md 4.2).  surf is replaced
 ** by the solid set. */
 vox_status vox_solid(const double *uvw, size_t nverts, const uint32_t *tris,

@@ -86,6 +86,7 @@ void vox_opts_default(vox_opts *o) {
   o->depth = 10;
   o->solid = 0;
   o->threads = 0;
+  o->max_voxels = VOX_DEFAULT_MAX_VOXELS;
 }
 
 vox_scene *vox_scene_alloc(void) {
@@ -100,9 +101,16 @@ vox_scene *vox_scene_alloc(void) {
   return s;
 }
 
-/* Surface, optional solid, then the derived fields. */
+/* Refuse a scene whose estimated size passes o->max_voxels, then:
+** surface, optional solid, the derived fields. */
 static vox_status run(const double *uvw, size_t nverts, const uint32_t *tris,
                       size_t ntris, const vox_opts *o, vox_scene *s, vox_error *err) {
+  if (o->max_voxels) {
+    const double est = vox_estimate(uvw, tris, ntris, o->solid);
+    if (est > (double)o->max_voxels)
+      return vox_fail(err, VOX_E_LIMIT, "about %.2g voxels at depth %u, above max_voxels %llu", est,
+                      o->depth, (unsigned long long)o->max_voxels);
+  }
   vox_status st = vox_surface(uvw, nverts, tris, ntris, o->depth, o->threads, &s->set,
                               &s->stats, err);
   if (!st && o->solid)

@@ -361,3 +361,37 @@ vox_status vox_surface(const double *uvw, size_t nverts, const uint32_t *tris,
   }
   return VOX_OK;
 }
+
+/* vox_estimate: per triangle, a plane of unit normal n crosses
+** |n_x| + |n_y| + |n_z| voxels per unit of its area, and an edge adds
+** about one voxel per unit of its length to the voxels its triangle
+** meets; plus one for the voxel a small triangle lies in.  Triangles of a
+** mesh share voxels along their edges, so the sum is above the true count,
+** by little where triangles span many voxels (the deep octrees where the
+** estimate matters) and by more where they are smaller than a voxel.
+** With solid, the interior adds the volume the triangles enclose
+** (divergence theorem, so for a closed mesh). */
+double vox_estimate(const double *uvw, const uint32_t *tris, size_t ntris, int solid) {
+  double surf = 0, vol = 0;
+  for (size_t t = 0; t < ntris; t++) {
+    const double *a = uvw + 3 * (size_t)tris[3 * t], *b = uvw + 3 * (size_t)tris[3 * t + 1],
+                 *c = uvw + 3 * (size_t)tris[3 * t + 2];
+    double e1[3], e2[3], e3[3];
+    for (int i = 0; i < 3; i++) {
+      e1[i] = b[i] - a[i];
+      e2[i] = c[i] - a[i];
+      e3[i] = c[i] - b[i];
+    }
+    /* cr = e1 x e2 = 2 * area * n, so |cr_x| + |cr_y| + |cr_z| over 2 is
+    ** area * (|n_x| + |n_y| + |n_z|). */
+    const double cr[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                          e1[0] * e2[1] - e1[1] * e2[0]};
+    surf += 0.5 * (fabs(cr[0]) + fabs(cr[1]) + fabs(cr[2]));
+    surf += sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]) +
+            sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]) +
+            sqrt(e3[0] * e3[0] + e3[1] * e3[1] + e3[2] * e3[2]) + 1;
+    if (solid) vol += (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
+                       a[2] * (b[0] * c[1] - b[1] * c[0])) / 6;
+  }
+  return surf + fabs(vol);
+}

@@ -32,6 +32,7 @@ const char *vox_strerror(vox_status s) {
   case VOX_E_VDB: return "OpenVDB error";
   case VOX_E_FORMAT: return "not a valid octrace scene";
   case VOX_E_HASH: return "voxel hash mismatch";
+  case VOX_E_LIMIT: return "scene too large";
   case VOX_E_INTERNAL: return "internal error";
   }
   return "unknown status";

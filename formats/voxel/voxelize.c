@@ -1,7 +1,8 @@
 /*
 ** voxelize.c: the command-line voxelizer.
 **
-**   voxelize MESH|NAME -d D -o scene.vdb [--solid] [--threads N] [--quiet]
+**   voxelize MESH|NAME -d D -o scene.vdb [--solid] [--threads N]
+**            [--max-voxels N] [--quiet]
 **   voxelize --list
 **
 ** MESH is any file assimp reads (OFF, OBJ, PLY, STL, DAE, glTF, ...); NAME
@@ -10,7 +11,7 @@
 **
 ** Exit status: 0 on success; 1 when the input or a value is bad (unreadable
 ** or empty mesh, unknown name, depth outside 1..21, threads outside
-** 0..64, output cannot be written); 2 on a usage error (unknown option,
+** 0..64, a scene estimated above --max-voxels, output cannot be written); 2 on a usage error (unknown option,
 ** missing or malformed argument).  Every failure prints one line
 ** "voxelize: <file or arg>: <problem>" on stderr and leaves no output file.
 **
@@ -35,7 +36,8 @@
 #include "vox.h"
 
 static const char usage_text[] =
-    "usage: voxelize MESH|NAME -d D -o OUT.vdb [--solid] [--threads N] [--quiet]\n"
+    "usage: voxelize MESH|NAME -d D -o OUT.vdb [--solid] [--threads N] [--max-voxels N]\n"
+    "                [--quiet]\n"
     "       voxelize --list\n"
     "  MESH          mesh file read by assimp (OFF, OBJ, PLY, STL, DAE, glTF, ...)\n"
     "  NAME          catalogue scene, see --list\n"
@@ -43,6 +45,9 @@ static const char usage_text[] =
     "  -o, --output  output scene file (formats/voxel/scene_vdb.md)\n"
     "  --solid       also fill the interior (closed meshes)\n"
     "  --threads N   worker threads, 0 = one per CPU (default 0); output is the same\n"
+    "  --max-voxels N  refuse, before any work, a scene estimated (from the mesh's\n"
+    "                area) above N voxels, about 17 bytes of memory each while it is\n"
+    "                built; 0 = no limit (default 536870912 = 2^29)\n"
     "  --quiet       print nothing on success\n"
     "  --list        print the catalogue and exit\n";
 
@@ -55,16 +60,24 @@ static int fail_err(const char *who, const vox_error *e) {
   return fail(1, who, vox_error_format(e, buf, sizeof buf));
 }
 
-/* Strict unsigned decimal: digits only, no sign, no overflow. */
-static int parse_uint(const char *s, unsigned long *v) {
+/* Strict unsigned decimal: digits only, no sign, nothing above max. */
+static int parse_u64(const char *s, uint64_t max, uint64_t *v) {
   if (!*s) return 0;
-  unsigned long r = 0;
+  uint64_t r = 0;
   for (; *s; s++) {
     if (*s < '0' || *s > '9') return 0;
-    if (r > (0xfffffffful - (unsigned long)(*s - '0')) / 10) return 0;
-    r = r * 10 + (unsigned long)(*s - '0');
+    if (r > (max - (uint64_t)(*s - '0')) / 10) return 0;
+    r = r * 10 + (uint64_t)(*s - '0');
   }
   *v = r;
+  return 1;
+}
+
+/* The same, at most 2^32 - 1. */
+static int parse_uint(const char *s, unsigned long *v) {
+  uint64_t r;
+  if (!parse_u64(s, 0xffffffffu, &r)) return 0;
+  *v = (unsigned long)r;
   return 1;
 }
 
@@ -90,12 +103,13 @@ static double now(void) {
 
 int main(int argc, char **argv) {
   /* 1. */
-  enum { OPT_SOLID = 256, OPT_THREADS, OPT_QUIET, OPT_LIST, OPT_HELP };
+  enum { OPT_SOLID = 256, OPT_THREADS, OPT_MAX_VOXELS, OPT_QUIET, OPT_LIST, OPT_HELP };
   static const struct option longopts[] = {
       {"depth", required_argument, NULL, 'd'},
       {"output", required_argument, NULL, 'o'},
       {"solid", no_argument, NULL, OPT_SOLID},
       {"threads", required_argument, NULL, OPT_THREADS},
+      {"max-voxels", required_argument, NULL, OPT_MAX_VOXELS},
       {"quiet", no_argument, NULL, OPT_QUIET},
       {"list", no_argument, NULL, OPT_LIST},
       {"help", no_argument, NULL, OPT_HELP},
@@ -124,6 +138,10 @@ int main(int argc, char **argv) {
       if (v > VOX_MAX_THREADS) return fail(1, who, "threads outside 0..64");
       o.threads = (unsigned)v;
       break;
+    case OPT_MAX_VOXELS:
+      snprintf(who, sizeof who, "--max-voxels %.40s", optarg);
+      if (!parse_u64(optarg, UINT64_MAX, &o.max_voxels)) return fail(2, who, "not a number");
+      break;
     case OPT_QUIET: quiet = 1; break;
     case OPT_LIST: list = 1; break;
     case OPT_HELP: fputs(usage_text, stdout); return 0;
@@ -151,6 +169,11 @@ int main(int argc, char **argv) {
   vox_scene *s = NULL;
   vox_status st = vox_voxelize(m, &o, &s, &err);
   vox_mesh_free(m);
+  if (st == VOX_E_LIMIT) {
+    char buf[512];
+    return fmt_cli_fail(1, "voxelize", "%s: %s (--max-voxels N raises the limit, 0 removes it)", in,
+                        vox_error_format(&err, buf, sizeof buf));
+  }
   if (st) return fail_err(in, &err);
   double t2 = now();
 
