@@ -185,7 +185,7 @@ typedef struct vox_opts {
 ** bunny at depth 12: 960 MB for 57 M voxels), so this stops at about 9 GB
 ** a job that would otherwise run the machine out of memory (the bunny's
 ** surface at depth 14 is about 10^9 voxels, a teapot's at depth 21 about
-** 10^13), while the thesis's scenes up to depth 13 pass.  The estimate
+** 10^13), while the catalogue's surfaces up to depth 13 pass.  The estimate
 ** counts each triangle's area, normal and perimeter; on the catalogue's
 ** scenes it is 1.1-1.6 times the true count at depth 10 and nearer at
 ** deeper ones. */

@@ -11,8 +11,8 @@
 **
 ** Exit status: 0 on success; 1 when the input or a value is bad (unreadable
 ** or empty mesh, unknown name, depth outside 1..21, threads outside
-** 0..64, a scene estimated above --max-voxels, output cannot be written); 2 on a usage error (unknown option,
-** missing or malformed argument).  Every failure prints one line
+** 0..64, a scene estimated above --max-voxels, output cannot be written);
+** 2 on a usage error (unknown option, missing or malformed argument).  Every failure prints one line
 ** "voxelize: <file or arg>: <problem>" on stderr and leaves no output file.
 **
 ** This is the only file of the module that prints.  Its steps:
