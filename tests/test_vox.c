@@ -1064,24 +1064,10 @@ static void test_estimate(void) {
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
     vox_mesh *m = cases[i].mesh[0] == '/' ? load(cases[i].mesh) : open_arg(cases[i].mesh);
     if (!m) continue;
-    double lo[3], hi[3];
-    vox_place p;
-    vox_error e;
-    vox_mesh_bbox(m, lo, hi);
-    if (!T_EQ_INT(vox_place_fit(lo, hi, cases[i].depth, &p, &e), VOX_OK)) {
-      vox_mesh_free(m);
-      continue;
-    }
-    size_t nv = vox_mesh_vertex_count(m), nt = vox_mesh_triangle_count(m);
-    double *uvw = malloc(3 * nv * sizeof *uvw);
-    for (size_t v = 0; v < nv; v++) vox_place_to_index(&p, vox_mesh_vertices(m) + 3 * v, uvw + 3 * v);
-    const double est = vox_estimate(uvw, vox_mesh_triangles(m), nt, cases[i].solid);
-    vox_opts o;
-    vox_opts_default(&o);
-    o.depth = cases[i].depth;
-    o.solid = cases[i].solid;
-    vox_scene *s = NULL;
-    if (T_EQ_INT(vox_voxelize(m, &o, &s, &e), VOX_OK)) {
+    double *uvw = index_coords(m, cases[i].depth, NULL);
+    const double est = vox_estimate(uvw, vox_mesh_triangles(m), vox_mesh_triangle_count(m), cases[i].solid);
+    vox_scene *s = world_scene(m, cases[i].depth, cases[i].solid, 0);
+    if (s) {
       const double r = est / (double)vox_scene_voxel_count(s);
       if (!T_CHECK(r >= cases[i].lo && r <= cases[i].hi))
         fprintf(stderr, "  %s depth %u solid %d: estimate %.0f, %llu voxels\n", cases[i].mesh,
@@ -1089,7 +1075,12 @@ static void test_estimate(void) {
       /* Just below the estimate: refused before any work, nothing made. */
       vox_scene_free(s);
       s = NULL;
+      vox_opts o;
+      vox_opts_default(&o);
+      o.depth = cases[i].depth;
+      o.solid = cases[i].solid;
       o.max_voxels = (uint64_t)est - 1;
+      vox_error e;
       T_EQ_INT(vox_voxelize(m, &o, &s, &e), VOX_E_LIMIT);
       T_CHECK(s == NULL && strstr(e.what, "above max_voxels") != NULL);
       o.max_voxels = 0; /* no limit */
@@ -1108,29 +1099,13 @@ static void test_estimate(void) {
   vox_mesh *cube = load(MESHES "cube.off");
   if (cube) {
     for (unsigned depth = 10; depth <= 21; depth += 11) {
-      double lo[3], hi[3];
-      vox_place p;
-      vox_error e;
-      vox_mesh_bbox(cube, lo, hi);
-      T_EQ_INT(vox_place_fit(lo, hi, depth, &p, &e), VOX_OK);
-      double uvw[24];
-      for (size_t v = 0; v < 8; v++) vox_place_to_index(&p, vox_mesh_vertices(cube) + 3 * v, uvw + 3 * v);
-      const double est = vox_estimate(uvw, vox_mesh_triangles(cube), 12, 0);
+      double *uvw = index_coords(cube, depth, NULL);
+      const double est = vox_estimate(uvw, vox_mesh_triangles(cube), vox_mesh_triangle_count(cube), 0);
       T_CHECK(depth == 21 ? est > 1e12 : est < (double)VOX_DEFAULT_MAX_VOXELS / 10);
+      free(uvw);
     }
     vox_mesh_free(cube);
   }
-  /* The limit holds for index-space scenes too. */
-  double tri[9] = {0, 0, 0, 64, 0, 0, 0, 64, 64};
-  uint32_t t3[3] = {0, 1, 2};
-  vox_opts o;
-  vox_opts_default(&o);
-  o.depth = 6;
-  o.max_voxels = 100;
-  vox_scene *s = NULL;
-  vox_error e;
-  T_EQ_INT(vox_voxelize_index(tri, 3, t3, 1, &o, &s, &e), VOX_E_LIMIT);
-  T_CHECK(s == NULL);
   T_CHECK(strcmp(vox_strerror(VOX_E_LIMIT), "scene too large") == 0);
 }
 
@@ -1177,6 +1152,12 @@ static void test_meshes_and_errors(void) {
   o.depth = 4;
   vox_scene *s = NULL;
   T_EQ_INT(vox_voxelize_index(bad, 3, tri, 1, &o, &s, &e), VOX_E_ARG);
+  /* max_voxels holds for index-space scenes too (test_estimate). */
+  double big[9] = {0, 0, 0, 16, 0, 0, 0, 16, 16};
+  o.max_voxels = 100;
+  T_EQ_INT(vox_voxelize_index(big, 3, tri, 1, &o, &s, &e), VOX_E_LIMIT);
+  T_CHECK(s == NULL);
+  o.max_voxels = VOX_DEFAULT_MAX_VOXELS;
   uint32_t badtri[3] = {0, 1, 3};
   T_EQ_INT(vox_mesh_from_arrays(bad, 3, badtri, 1, &m, &e), VOX_E_ARG);
 

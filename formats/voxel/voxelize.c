@@ -55,9 +55,11 @@ static int fail(int code, const char *who, const char *problem) {
   return fmt_cli_fail(code, "voxelize", "%s: %s", who, problem);
 }
 
+/* A library failure; a refused size also says how to lift the limit. */
 static int fail_err(const char *who, const vox_error *e) {
   char buf[512];
-  return fail(1, who, vox_error_format(e, buf, sizeof buf));
+  const char *hint = e->status == VOX_E_LIMIT ? " (--max-voxels N raises the limit, 0 removes it)" : "";
+  return fmt_cli_fail(1, "voxelize", "%s: %s%s", who, vox_error_format(e, buf, sizeof buf), hint);
 }
 
 /* Strict unsigned decimal: digits only, no sign, nothing above max. */
@@ -169,11 +171,6 @@ int main(int argc, char **argv) {
   vox_scene *s = NULL;
   vox_status st = vox_voxelize(m, &o, &s, &err);
   vox_mesh_free(m);
-  if (st == VOX_E_LIMIT) {
-    char buf[512];
-    return fmt_cli_fail(1, "voxelize", "%s: %s (--max-voxels N raises the limit, 0 removes it)", in,
-                        vox_error_format(&err, buf, sizeof buf));
-  }
   if (st) return fail_err(in, &err);
   double t2 = now();
 
