@@ -91,7 +91,8 @@ char *fmt_error_format(const fmt_error *err, char *buf, size_t n);
 ** (a file name, an argument, a YAML key with an escaped newline) stays one
 ** line.  Every diag writer of the project formats through it (cs_fail,
 ** sw_fail, txt's), and so does fmt_cli_fail.  Returns dst. */
-char *fmt_vline(char *dst, size_t cap, const char *fmt, va_list ap) __attribute__((format(printf, 3, 0)));
+char *fmt_vline(char *dst, size_t cap, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
 
 /* For main() only (the libraries never print): write "prog: <message>"
 ** and a newline to stderr as one line (fmt_vline, cut at 4 KiB) and

@@ -1065,7 +1065,8 @@ static void test_estimate(void) {
     vox_mesh *m = cases[i].mesh[0] == '/' ? load(cases[i].mesh) : open_arg(cases[i].mesh);
     if (!m) continue;
     double *uvw = index_coords(m, cases[i].depth, NULL);
-    const double est = vox_estimate(uvw, vox_mesh_triangles(m), vox_mesh_triangle_count(m), cases[i].solid);
+    const double est =
+        vox_estimate(uvw, vox_mesh_triangles(m), vox_mesh_triangle_count(m), cases[i].solid);
     vox_scene *s = world_scene(m, cases[i].depth, cases[i].solid, 0);
     if (s) {
       const double r = est / (double)vox_scene_voxel_count(s);
@@ -1100,7 +1101,8 @@ static void test_estimate(void) {
   if (cube) {
     for (unsigned depth = 10; depth <= 21; depth += 11) {
       double *uvw = index_coords(cube, depth, NULL);
-      const double est = vox_estimate(uvw, vox_mesh_triangles(cube), vox_mesh_triangle_count(cube), 0);
+      const double est =
+          vox_estimate(uvw, vox_mesh_triangles(cube), vox_mesh_triangle_count(cube), 0);
       T_CHECK(depth == 21 ? est > 1e12 : est < (double)VOX_DEFAULT_MAX_VOXELS / 10);
       free(uvw);
     }

@@ -163,8 +163,10 @@ static void test_errors(void) {
     {{"-d", "5", "-o", out, NULL}, 2, "no input"},
     {{MESHES "cube.off", "extra", "-d", "5", "-o", out, NULL}, 2, "extra argument"},
     {{MESHES "cube.off", "-d", NULL}, 2, "option without argument"},
-    {{MESHES "cube.off", "-d", "6", "--max-voxels", "1000", "-o", out, NULL}, 1, "above max-voxels"},
-    {{MESHES "cube.off", "-d", "6", "--max-voxels", "-5", "-o", out, NULL}, 2, "negative max-voxels"},
+    {{MESHES "cube.off", "-d", "6", "--max-voxels", "1000", "-o", out, NULL}, 1,
+     "above max-voxels"},
+    {{MESHES "cube.off", "-d", "6", "--max-voxels", "-5", "-o", out, NULL}, 2,
+     "negative max-voxels"},
     {{MESHES "cube.off", "-d", "6", "--max-voxels", "18446744073709551616", "-o", out, NULL}, 2,
      "max-voxels above 2^64 - 1"},
   };

@@ -163,8 +163,9 @@ static int TN(push_read)(TN(ctx) *c, uint64_t code) {
 **
 ** The list, on a tie: every non-empty child is tested as step 3 says and
 ** the kept ones are sorted by (entry, octant). */
-static inline __attribute__((always_inline)) void TN(enter)(TN(ctx) *c, TN(frame) *f, double h, T ten, T tex,
-                                                           const int allmov, const unsigned negm) {
+static inline __attribute__((always_inline)) void TN(enter)(TN(ctx) *c, TN(frame) *f, double h,
+                                                           T ten, T tex, const int allmov,
+                                                           const unsigned negm) {
   unsigned first = 0, tie = 0, nev = 0, ab[3];
   T tt[3];
   /* 2.  The mid-plane times; the first child and the crossings inside

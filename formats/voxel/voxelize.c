@@ -12,8 +12,9 @@
 ** Exit status: 0 on success; 1 when the input or a value is bad (unreadable
 ** or empty mesh, unknown name, depth outside 1..21, threads outside
 ** 0..64, a scene estimated above --max-voxels, output cannot be written);
-** 2 on a usage error (unknown option, missing or malformed argument).  Every failure prints one line
-** "voxelize: <file or arg>: <problem>" on stderr and leaves no output file.
+** 2 on a usage error (unknown option, missing or malformed argument).
+** Every failure prints one line "voxelize: <file or arg>: <problem>" on
+** stderr and leaves no output file.
 **
 ** This is the only file of the module that prints.  Its steps:
 **   1. parse the arguments;
@@ -58,7 +59,8 @@ static int fail(int code, const char *who, const char *problem) {
 /* A library failure; a refused size also says how to lift the limit. */
 static int fail_err(const char *who, const vox_error *e) {
   char buf[512];
-  const char *hint = e->status == VOX_E_LIMIT ? " (--max-voxels N raises the limit, 0 removes it)" : "";
+  const char *hint =
+      e->status == VOX_E_LIMIT ? " (--max-voxels N raises the limit, 0 removes it)" : "";
   return fmt_cli_fail(1, "voxelize", "%s: %s%s", who, vox_error_format(e, buf, sizeof buf), hint);
 }
 

@@ -132,7 +132,8 @@ static int batch64(cs_config *v, int kind, unsigned deep) {
 ** cachesim/cs_internal.h CS_BLOCK). */
 #define BIG_BATCH 512
 static int batch_policies(cs_config *v, unsigned deep) {
-  static const char *const pols[8] = {"lru", "fifo", "random", "plru", "nru", "lip", "srrip", "drrip"};
+  static const char *const pols[8] = {"lru", "fifo", "random", "plru",
+                                       "nru", "lip",  "srrip",  "drrip"};
   const cs_policy_ops *srrip = cs_policy_find("srrip");
   size_t n = 0;
   for (int p = 0; p < 8; p++)
@@ -357,7 +358,8 @@ int main(int argc, char **argv) {
     polrows, t_bon, 64 * A / t_bon / 1e9, t_boff, 64 * A / t_boff / 1e9, t_xon, 64 * A / t_xon / 1e9,
     t_xoff, 64 * A / t_xoff / 1e9, deep_d, t_yon, 64 * A / t_yon / 1e9, t_yoff,
     64 * A / t_yoff / 1e9, BIG_BATCH, big_d, big_reps, t_zauto,
-    BIG_BATCH * A / t_zauto / 1e9, BIG_BATCH, t_zsmall, BIG_BATCH * A / t_zsmall / 1e9, t_cv, A / t_cv / 1e6,
+    BIG_BATCH * A / t_zauto / 1e9, BIG_BATCH, t_zsmall, BIG_BATCH * A / t_zsmall / 1e9, t_cv,
+    A / t_cv / 1e6,
     ref_acc, t_ref, ref_rate / 1e6, (A / t_off) / ref_rate, m_on, b_on, x_on, y_on, z_auto);
   if (n < 0 || n >= (int)sizeof rep) return fail("report", "too long for its buffer");
   fwrite(rep, 1, (size_t)n, stdout);
