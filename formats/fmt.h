@@ -282,6 +282,12 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
 fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
                       size_t n, int hit);
 
+/* Append `count` rays of unit `unit` that read no node and hit nothing:
+** the same file as `count` calls of fmt_tw_ray(w, unit, NULL, 0, 0), at a
+** fraction of their cost (a ray caster's image is mostly such rays where
+** it does not see the scene).  Concurrency as for fmt_tw_ray. */
+fmt_status fmt_tw_empty(fmt_trace_writer *w, uint32_t unit, uint64_t count);
+
 /* Add a metadata key/value pair (a skippable chunk).  Not concurrent with
 ** any other writer call.  Keys are 1..255 bytes, values up to 64 KiB. */
 fmt_status fmt_tw_meta(fmt_trace_writer *w, const char *key, const char *value);

@@ -43,6 +43,9 @@ void fmt_renc_free(fmt_renc *e);
 ** the chunk's previous ray (copy must be 0 when prefix mode is off or this
 ** is the chunk's first ray).  Codes must be valid. */
 fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy);
+/* Append `count` rays that read nothing: the bytes of `count` calls of
+** fmt_renc_ray(e, NULL, 0, 0). */
+fmt_status fmt_renc_empty(fmt_renc *e, size_t count);
 
 /* Codes past A that fmt_rec_decode may scribble on: the codes buffer must
 ** have room for A + FMT_REC_SLACK. */

@@ -112,6 +112,21 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
   return FMT_OK;
 }
 
+/* A ray of no reads is its RAY symbol and, in prefix mode, a copy count of
+** 0 (varint 0 is the one byte 0); it leaves prev alone. */
+fmt_status fmt_renc_empty(fmt_renc *e, size_t count) {
+  fmt_status st = fmt_grow((void **)&e->buf, &e->cap, e->len + count, 1);
+  if (!st && e->prefix) st = fmt_grow((void **)&e->cnt, &e->cnt_cap, e->cnt_len + count, 1);
+  if (st) return st;
+  memset(e->buf + e->len, FMT_SYM_RAY, count);
+  e->len += count;
+  if (e->prefix) {
+    memset(e->cnt + e->cnt_len, 0, count);
+    e->cnt_len += count;
+  }
+  return FMT_OK;
+}
+
 /* ---------------------------------------------------------------- decoder */
 
 /* Start decoding a stream (trace_records.md).

@@ -353,6 +353,35 @@ fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
   return FMT_OK;
 }
 
+/* Append count rays of no reads and no hit (fmt.h), a chunk's worth at a
+** time; what fmt_tw_ray does for each, in bulk:
+**   1. Close the open chunk once it holds FMT_CHUNK_MAX_RAYS rays (its
+**      step 2).  Its other reasons to close a chunk never apply to a ray of
+**      no reads: the chunk's reads stay below chunk_accesses, since the ray
+**      that reached it closed the chunk (its step 5).
+**   2. Encode as many rays as the chunk takes; count them. */
+fmt_status fmt_tw_empty(fmt_trace_writer *w, uint32_t unit, uint64_t count) {
+  if (!w || w->closed || w->failed) return FMT_E_STATE;
+  if (unit >= w->h.units) return FMT_E_ARG;
+  tw_unit *u = &w->u[unit];
+  if (u->err) return u->err;
+  while (count) {
+    fmt_status st;
+    assert(u->chunk_reads < w->o.chunk_accesses);
+    /* 1. */
+    if (u->chunk_rays >= FMT_CHUNK_MAX_RAYS && (st = unit_flush(w, u, unit))) return st;
+    /* 2. */
+    uint64_t k = FMT_CHUNK_MAX_RAYS - u->chunk_rays;
+    if (k > count) k = count;
+    if ((st = fmt_renc_empty(&u->enc, (size_t)k))) return unit_fail(u, st);
+    u->last_len = 0;
+    u->chunk_rays += (uint32_t)k;
+    u->st.rays += k;
+    count -= k;
+  }
+  return FMT_OK;
+}
+
 fmt_status fmt_tw_meta(fmt_trace_writer *w, const char *key, const char *value) {
   if (!w || w->closed || w->failed) return FMT_E_STATE;
   size_t kl = strlen(key), vl = strlen(value);

@@ -13,8 +13,9 @@
 ** empty rays, depth 21 codes, one-read rays, many units, tiny chunks.
 **
 ** Also checked: the file bytes do not depend on how the units' calls
-** interleave across threads; the writer rejects invalid codes; a writer
-** freed without close leaves nothing behind.
+** interleave across threads; fmt_tw_empty() writes what as many calls of
+** fmt_tw_ray() for empty rays write; the writer rejects invalid codes; a
+** writer freed without close leaves nothing behind.
 */
 #include <dirent.h>
 #include <pthread.h>
@@ -262,6 +263,107 @@ static void test_thread_determinism(void) {
   free(b);
 }
 
+/* A ray repeated `times` times: long runs of empty rays without a ray
+** struct each. */
+typedef struct seg { ray r; uint64_t times; } seg;
+
+/* Write the segments of unit u (u = 0..K-1, segs[u], nseg[u]) to path,
+** empty rays through fmt_tw_ray one at a time (batch = 0) or gathered into
+** fmt_tw_empty() calls, each run cut into a few calls at random points
+** (some of 0 rays); the trace must verify. */
+static void write_segs(const char *path, unsigned D, uint32_t K, seg **segs, const size_t *nseg,
+                       const fmt_write_opts *o, int batch) {
+  fmt_trace_header h;
+  fmt_trace_header_init(&h);
+  h.depth = D;
+  h.units = K;
+  fmt_trace_writer *w;
+  fmt_error e;
+  if (!T_EQ_INT(fmt_tw_create(path, &h, o, &w, &e), FMT_OK)) return;
+  int ok = 1;
+  for (uint32_t u = 0; u < K; u++) {
+    uint64_t run = 0;
+    for (size_t i = 0; i <= nseg[u]; i++) {
+      const seg *s = i < nseg[u] ? &segs[u][i] : NULL;
+      if (batch && s && !s->r.n && !s->r.hit) { run += s->times; continue; }
+      while (run) {
+        uint64_t k = t_randn(3) ? 1 + t_randn(run) : 0;
+        ok &= fmt_tw_empty(w, u, k) == FMT_OK;
+        run -= k;
+      }
+      for (uint64_t k = 0; s && k < s->times; k++) ok &= fmt_tw_ray(w, u, s->r.c, s->r.n, s->r.hit) == FMT_OK;
+    }
+  }
+  T_CHECK(ok);
+  T_EQ_INT(fmt_tw_close(w, &e), FMT_OK);
+  fmt_tw_free(w);
+  fmt_trace_reader *r;
+  if (T_EQ_INT(fmt_tr_open(path, &r, &e), FMT_OK)) {
+    T_EQ_INT(fmt_tr_verify(r, 1, &e), FMT_OK);
+    for (uint32_t u = 0; u < K; u++) {
+      uint64_t rays = 0;
+      for (size_t i = 0; i < nseg[u]; i++) rays += segs[u][i].times;
+      T_EQ_U64(fmt_tr_unit_stats(r, u)->rays, rays);
+    }
+    fmt_tr_free(r);
+  }
+}
+
+/* fmt_tw_empty() against one fmt_tw_ray() per empty ray: the same bytes, in
+** both record modes and both codecs, for runs of empty rays between random
+** ones, runs that follow a chunk closed by its reads (small chunk_accesses),
+** and one run that crosses the FMT_CHUNK_MAX_RAYS boundary. */
+static void test_empty_runs(void) {
+  const unsigned D = 9;
+  const uint32_t K = 3;
+  for (int iter = 0; iter < 4; iter++) {
+    fmt_write_opts o;
+    fmt_write_opts_default(&o);
+    o.ray_prefix = iter & 1;
+    o.codec = iter & 2 ? FMT_CODEC_RAW : FMT_CODEC_ZSTD;
+    o.chunk_accesses = 1 + (uint32_t)t_randn(400);
+    seg *segs[3];
+    size_t nseg[3];
+    for (uint32_t u = 0; u < K; u++) {
+      nseg[u] = 200;
+      segs[u] = calloc(nseg[u], sizeof *segs[u]);
+      const ray *prev = NULL;
+      for (size_t i = 0; i < nseg[u]; i++) {
+        seg *s = &segs[u][i];
+        if (t_randn(2)) {
+          s->r = make_ray(D, prev);
+          s->times = 1;
+          prev = &s->r;
+        } else {
+          s->r.c = malloc(sizeof *s->r.c);
+          s->times = 1 + t_randn(t_randn(4) ? 40 : 3000);
+        }
+      }
+      if (u == 1) segs[u][nseg[u] / 2].times = 0; /* an empty segment */
+    }
+    /* Unit 2: a run past a chunk's ray limit, after a few rays. */
+    segs[2][5].r.n = 0;
+    segs[2][5].r.hit = 0;
+    segs[2][5].times = FMT_CHUNK_MAX_RAYS + 1000;
+    char pa[300], pb[300];
+    path_in_tmp(pa, sizeof pa, "empty_one.trace");
+    path_in_tmp(pb, sizeof pb, "empty_runs.trace");
+    write_segs(pa, D, K, segs, nseg, &o, 0);
+    write_segs(pb, D, K, segs, nseg, &o, 1);
+    uint8_t *a = NULL, *b = NULL;
+    size_t na = 0, nb = 0;
+    T_CHECK(read_file(pa, &a, &na) && read_file(pb, &b, &nb) && na == nb && !memcmp(a, b, na));
+    free(a);
+    free(b);
+    unlink(pa);
+    unlink(pb);
+    for (uint32_t u = 0; u < K; u++) {
+      for (size_t i = 0; i < nseg[u]; i++) free(segs[u][i].r.c);
+      free(segs[u]);
+    }
+  }
+}
+
 static size_t count_dir(const char *dir) {
   DIR *d = opendir(dir);
   size_t n = 0;
@@ -286,6 +388,8 @@ static void test_writer_errors(void) {
   uint64_t bad[] = {1, 2}; /* 2 is not a Morton code */
   T_EQ_INT(fmt_tw_ray(w, 0, bad, 2, 0), FMT_E_ARG);
   T_EQ_INT(fmt_tw_ray(w, 1, deep, 1, 0), FMT_E_ARG); /* unit 1 of 1 */
+  T_EQ_INT(fmt_tw_empty(w, 1, 5), FMT_E_ARG);
+  T_EQ_INT(fmt_tw_empty(NULL, 0, 5), FMT_E_STATE);
   T_EQ_INT(fmt_tw_ray(w, 0, deep, 4, 1), FMT_OK);
   T_EQ_INT(fmt_tw_meta(w, "bad key", "x"), FMT_E_ARG);
   fmt_tw_free(w); /* never closed: nothing may remain */
@@ -297,7 +401,9 @@ static void test_writer_errors(void) {
   uint64_t late_bad[] = {1, 8, 64, 2}; /* valid, valid, valid, invalid */
   T_EQ_INT(fmt_tw_ray(w, 0, late_bad, 4, 0), FMT_E_ARG);
   T_EQ_INT(fmt_tw_ray(w, 0, deep, 4, 1), FMT_OK);
+  T_EQ_INT(fmt_tw_empty(w, 0, 0), FMT_OK);
   T_EQ_INT(fmt_tw_close(w, &e), FMT_OK);
+  T_EQ_INT(fmt_tw_empty(w, 0, 1), FMT_E_STATE);
   fmt_tw_free(w);
   fmt_trace_reader *r;
   if (T_EQ_INT(fmt_tr_open(path, &r, &e), FMT_OK)) {
@@ -327,6 +433,7 @@ int main(void) {
   if (!mkdtemp(tmpdir)) { perror("mkdtemp"); return 1; }
   test_round_trips();
   test_thread_determinism();
+  test_empty_runs();
   test_writer_errors();
   rmdir(tmpdir);
   return t_done();

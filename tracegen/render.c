@@ -413,6 +413,30 @@ typedef struct render {
   uint64_t total_rays;
 } render;
 
+/* Append one ray of unit u to the writer, holding back rays that read
+** nothing and hit nothing: *run counts those not yet appended, which go in
+** with one fmt_tw_empty() before the next other ray (or at flush_empty()).
+** Most rays of an image that does not fill with the scene are such. */
+static fmt_status append_ray(fmt_trace_writer *w, uint32_t u, const uint64_t *c, size_t n, int hit,
+                             uint64_t *run) {
+  if (!n && !hit) {
+    ++*run;
+    return FMT_OK;
+  }
+  if (*run) {
+    fmt_status st = fmt_tw_empty(w, u, *run);
+    *run = 0;
+    if (st) return st;
+  }
+  return fmt_tw_ray(w, u, c, n, hit);
+}
+
+static fmt_status flush_empty(fmt_trace_writer *w, uint32_t u, uint64_t *run) {
+  fmt_status st = *run ? fmt_tw_empty(w, u, *run) : FMT_OK;
+  *run = 0;
+  return st;
+}
+
 /* Append the reads of job j to the writer (octant: split by unit through
 ** the worker's scratch list). */
 static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
@@ -431,6 +455,7 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
     }
     for (unsigned u = 0; u < K; u++) {
       size_t off = 0;
+      uint64_t run = 0;
       for (uint64_t i = 0; i < jb->nrays; i++) {
         size_t n = 0;
         for (uint32_t k = 0; k < jb->b->len[i]; k++) {
@@ -438,18 +463,23 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
           if ((c & 7) % K == u) scratch->c[n++] = c;
         }
         off += jb->b->len[i];
-        fmt_status st = fmt_tw_ray(R->w, u, scratch->c, n, jb->b->hit[i]);
+        fmt_status st = append_ray(R->w, u, scratch->c, n, jb->b->hit[i], &run);
         if (st) { R->wst = st; return TG_E_TRACE; }
       }
+      fmt_status st = flush_empty(R->w, u, &run);
+      if (st) { R->wst = st; return TG_E_TRACE; }
     }
     return TG_OK;
   }
   size_t off = 0;
+  uint64_t run = 0;
   for (uint64_t i = 0; i < jb->nrays; i++) {
-    fmt_status st = fmt_tw_ray(R->w, jb->unit, jb->b->reads + off, jb->b->len[i], jb->b->hit[i]);
+    fmt_status st = append_ray(R->w, jb->unit, jb->b->reads + off, jb->b->len[i], jb->b->hit[i], &run);
     if (st) { R->wst = st; return TG_E_TRACE; }
     off += jb->b->len[i];
   }
+  fmt_status st = flush_empty(R->w, jb->unit, &run);
+  if (st) { R->wst = st; return TG_E_TRACE; }
   return TG_OK;
 }
 
