@@ -65,7 +65,10 @@
 **     (see visit()), instead of popping every frame to find that no
 **     candidate left can beat it.
 ** With them the bunny benchmark went from about 14.0 to 16.2 Mrays/s
-** (results/bench/README.md, ninth session).
+** (results/bench/README.md, ninth session).  And two per ray (tenth
+** session, 16.1-16.2 -> 16.8-16.9): the context is set field by field,
+** not by a memset call, and the hit's coordinates are taken from its
+** frame's box corners, not decoded from its Morton code.
 */
 
 #ifdef TSCALAR
@@ -93,6 +96,7 @@ typedef struct TN(ctx) {
   T best_t;               /* entry of the best hit so far, +inf when none */
   uint64_t best;          /* its code, UINT64_MAX when none */
   uint8_t best_face;
+  uint32_t best_xyz[3];   /* its index coordinates */
   TCTX_FIELDS
 } TN(ctx);
 
@@ -311,6 +315,7 @@ static inline __attribute__((always_inline)) void TN(visit)(TN(ctx) *c, TN(frame
       c->best_t = en;
       c->best = child;
       c->best_face = 0xFF;
+      for (int a = 0; a < 3; a++) c->best_xyz[a] = (uint32_t)f->lm[a][oct >> a & 1];
       for (int a = 0; a < 3; a++) {
         if (!c->moving[a]) continue;
         const T tin = f->ts[a][(oct >> a & 1) ^ c->neg[a]];
@@ -352,7 +357,6 @@ static inline __attribute__((always_inline)) void TN(visit)(TN(ctx) *c, TN(frame
 /* Cast: set up the ray, test the root cube, visit the root, fill the hit. */
 tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
   TN(ctx) c;
-  memset(&c, 0, sizeof c);
   c.s = s;
   c.D = s->depth;
   c.r = r;
@@ -360,6 +364,9 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
   c.best_t = TPOSINF;
   c.best = UINT64_MAX;
   c.best_face = 0xFF;
+  c.err = 0;
+  c.steps = 0;
+  c.listed = 0;
   rd->n = 0;
   int st = TSETUP(&c, r);
   if (st) return (tg_status)st;
@@ -404,7 +411,10 @@ tg_status TNAME(const tg_svo *s, const tg_ray *r, tg_reads *rd, tg_hit *hit) {
     hit->hit = 1;
     hit->t = TDBL(&c, c.best_t);
     hit->voxel = c.best;
-    fmt_morton_decode(c.best, &hit->x, &hit->y, &hit->z);
+    hit->x = c.best_xyz[0];
+    hit->y = c.best_xyz[1];
+    hit->z = c.best_xyz[2];
+    assert(fmt_morton_encode(hit->x, hit->y, hit->z, c.D) == c.best);
     hit->face = c.best_face;
   } else {
     hit->hit = 0;
