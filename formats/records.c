@@ -278,7 +278,7 @@ fmt_status fmt_rdec_window(fmt_rdec *s, uint64_t *codes, size_t cap, uint32_t *r
                rays < s->R && nr + 1 < rcap) {
           mp = p++;
           mq = q;
-          q += s->P != 0;
+          if (s->P) q++; /* plain mode has no count section: q is NULL */
           last = cur;
           last_len = (size_t)(out - cur);
           cur = out;
