@@ -291,7 +291,8 @@ static void write_segs(const char *path, unsigned D, uint32_t K, seg **segs, con
         ok &= fmt_tw_empty(w, u, k) == FMT_OK;
         run -= k;
       }
-      for (uint64_t k = 0; s && k < s->times; k++) ok &= fmt_tw_ray(w, u, s->r.c, s->r.n, s->r.hit) == FMT_OK;
+      for (uint64_t k = 0; s && k < s->times; k++)
+        ok &= fmt_tw_ray(w, u, s->r.c, s->r.n, s->r.hit) == FMT_OK;
     }
   }
   T_CHECK(ok);

@@ -474,7 +474,8 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
   size_t off = 0;
   uint64_t run = 0;
   for (uint64_t i = 0; i < jb->nrays; i++) {
-    fmt_status st = append_ray(R->w, jb->unit, jb->b->reads + off, jb->b->len[i], jb->b->hit[i], &run);
+    fmt_status st =
+        append_ray(R->w, jb->unit, jb->b->reads + off, jb->b->len[i], jb->b->hit[i], &run);
     if (st) { R->wst = st; return TG_E_TRACE; }
     off += jb->b->len[i];
   }
