@@ -338,8 +338,10 @@ static void test_render(void) {
   char dir[] = "/tmp/test_tg.XXXXXX";
   if (!mkdtemp(dir)) return;
   const int assigns[] = {FMT_ASSIGN_BLOCK, FMT_ASSIGN_INTERLEAVE, FMT_ASSIGN_OCTANT};
+  const unsigned Ks[] = {1, 4, 11}; /* 11: octant's units 8 and up get no reads */
   for (int ai = 0; ai < 3; ai++)
-    for (unsigned K = 1; K <= 4; K += 3) {
+    for (unsigned ki = 0; ki < 3; ki++) {
+      const unsigned K = Ks[ki];
       tg_config cfg;
       memset(&cfg, 0, sizeof cfg);
       cfg.width = 45;

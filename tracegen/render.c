@@ -443,8 +443,12 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
   if (!R->w) return TG_OK;
   const unsigned K = R->t.K;
   if (R->t.assign == FMT_ASSIGN_OCTANT && K > 1) {
-    /* The scratch list grows to the job's longest ray (no a priori bound:
-    ** restart's is large). */
+    /* Each ray's reads are split among the units by octant, (m & 7) mod K,
+    ** in one counting pass into the scratch list (stable, so each unit's
+    ** share keeps the ray's order); then every unit gets its share of the
+    ** ray, units 8 and up none.  The scratch list grows to the job's
+    ** longest ray (no a priori bound: restart's is large). */
+    const unsigned B = K < 8 ? K : 8;   /* the units that can get reads */
     size_t longest = 1;
     for (uint64_t i = 0; i < jb->nrays; i++) longest = jb->b->len[i] > longest ? jb->b->len[i] : longest;
     if (longest > scratch->cap) {
@@ -453,22 +457,30 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
       scratch->c = p;
       scratch->cap = longest;
     }
-    for (unsigned u = 0; u < K; u++) {
-      size_t off = 0;
-      uint64_t run = 0;
-      for (uint64_t i = 0; i < jb->nrays; i++) {
-        size_t n = 0;
-        for (uint32_t k = 0; k < jb->b->len[i]; k++) {
-          uint64_t c = jb->b->reads[off + k];
-          if ((c & 7) % K == u) scratch->c[n++] = c;
-        }
-        off += jb->b->len[i];
-        fmt_status st = append_ray(R->w, u, scratch->c, n, jb->b->hit[i], &run);
-        if (st) { R->wst = st; return TG_E_TRACE; }
+    uint64_t run_few[64], *run = K <= 64 ? run_few : calloc(K, sizeof *run);
+    if (!run) return TG_E_NOMEM;
+    if (run == run_few) memset(run_few, 0, sizeof run_few);
+    fmt_status st = FMT_OK;
+    size_t off = 0;
+    for (uint64_t i = 0; i < jb->nrays && !st; i++) {
+      const uint64_t *rr = jb->b->reads + off;
+      const uint32_t len = jb->b->len[i];
+      off += len;
+      size_t cnt[8] = {0}, at[8];
+      for (uint32_t k = 0; k < len; k++) cnt[(rr[k] & 7) % K]++;
+      at[0] = 0;
+      for (unsigned u = 1; u < B; u++) at[u] = at[u - 1] + cnt[u - 1];
+      for (uint32_t k = 0; k < len; k++) scratch->c[at[(rr[k] & 7) % K]++] = rr[k];
+      size_t start = 0;
+      for (unsigned u = 0; u < K && !st; u++) {
+        const size_t n = u < B ? cnt[u] : 0;
+        st = append_ray(R->w, u, scratch->c + start, n, jb->b->hit[i], &run[u]);
+        start += n;
       }
-      fmt_status st = flush_empty(R->w, u, &run);
-      if (st) { R->wst = st; return TG_E_TRACE; }
     }
+    for (unsigned u = 0; u < K && !st; u++) st = flush_empty(R->w, u, &run[u]);
+    if (run != run_few) free(run);
+    if (st) { R->wst = st; return TG_E_TRACE; }
     return TG_OK;
   }
   size_t off = 0;
