@@ -5,7 +5,9 @@
 ** execution unit.  A unit's state holds the record-layer stream of its open
 ** chunk, the codes of its previous ray (for prefix mode), its running totals
 ** and its footprint set.  fmt_tw_ray() touches only the state of its unit,
-** so units may be fed from different threads without locks.
+** so units may be fed from different threads without locks; so does
+** fmt_tw_empty(), which appends a run of rays that read nothing as those
+** calls would, a chunk's worth at a time.
 **
 ** Where finished chunks go:
 **   - with one unit, straight to the output file;
@@ -16,9 +18,9 @@
 ** when they are added.
 **
 ** Memory is bounded by the chunk size (the stream buffer, about 0.5 bytes
-** per read of the open chunk on coherent traces, 11 at worst), the longest
-** ray, and the footprint set (fmt_nodeset: 64 bytes per block of 64
-** parents), never by the trace length.
+** per read of the open chunk on coherent traces, 11 at worst, and 1 or 2
+** per empty ray), the longest ray, and the footprint set (fmt_nodeset: 64
+** bytes per block of 64 parents), never by the trace length.
 */
 #include <assert.h>
 #include <errno.h>
