@@ -449,6 +449,8 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
     ** ray, units 8 and up none.  The scratch list grows to the job's
     ** longest ray (no a priori bound: restart's is large). */
     const unsigned B = K < 8 ? K : 8;   /* the units that can get reads */
+    unsigned char unit_of[8];            /* octant -> unit */
+    for (unsigned o = 0; o < 8; o++) unit_of[o] = (unsigned char)(o % K);
     size_t longest = 1;
     for (uint64_t i = 0; i < jb->nrays; i++) longest = jb->b->len[i] > longest ? jb->b->len[i] : longest;
     if (longest > scratch->cap) {
@@ -457,9 +459,8 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
       scratch->c = p;
       scratch->cap = longest;
     }
-    uint64_t run_few[64], *run = K <= 64 ? run_few : calloc(K, sizeof *run);
+    uint64_t *run = calloc(K, sizeof *run); /* per unit, empty shares held back */
     if (!run) return TG_E_NOMEM;
-    if (run == run_few) memset(run_few, 0, sizeof run_few);
     fmt_status st = FMT_OK;
     size_t off = 0;
     for (uint64_t i = 0; i < jb->nrays && !st; i++) {
@@ -467,10 +468,10 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
       const uint32_t len = jb->b->len[i];
       off += len;
       size_t cnt[8] = {0}, at[8];
-      for (uint32_t k = 0; k < len; k++) cnt[(rr[k] & 7) % K]++;
+      for (uint32_t k = 0; k < len; k++) cnt[unit_of[rr[k] & 7]]++;
       at[0] = 0;
       for (unsigned u = 1; u < B; u++) at[u] = at[u - 1] + cnt[u - 1];
-      for (uint32_t k = 0; k < len; k++) scratch->c[at[(rr[k] & 7) % K]++] = rr[k];
+      for (uint32_t k = 0; k < len; k++) scratch->c[at[unit_of[rr[k] & 7]]++] = rr[k];
       size_t start = 0;
       for (unsigned u = 0; u < K && !st; u++) {
         const size_t n = u < B ? cnt[u] : 0;
@@ -479,7 +480,7 @@ static tg_status commit_job(render *R, job *jb, tg_reads *scratch) {
       }
     }
     for (unsigned u = 0; u < K && !st; u++) st = flush_empty(R->w, u, &run[u]);
-    if (run != run_few) free(run);
+    free(run);
     if (st) { R->wst = st; return TG_E_TRACE; }
     return TG_OK;
   }
