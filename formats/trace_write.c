@@ -20,10 +20,13 @@
 ** Memory is bounded by the chunk size (the stream buffer, about 0.5 bytes
 ** per read of the open chunk on coherent traces, 11 at worst, and 1 or 2
 ** per empty ray), the longest ray, and the footprint set (fmt_nodeset: 64
-** bytes per block of 64 parents), never by the trace length.
+** bytes per block of 64 parents), never by the trace length.  Those are
+** per unit; what compresses a closed chunk (tw_comp: a zstd context and
+** the frame's buffer) is per chunk being closed at once, from a pool.
 */
 #include <assert.h>
 #include <errno.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #define ZSTD_STATIC_LINKING_ONLY /* ZSTD_createCCtx_advanced, ZSTD_customMem */
@@ -61,12 +64,27 @@ typedef struct tw_unit {
   tw_sink *sink;           /* &own, or the writer's output */
   tw_entry *ent;           /* frames written by this unit */
   size_t nent, cap_ent;
-  ZSTD_CCtx *cctx;         /* compression context, made on first use */
-  uint8_t *frame;          /* frame assembly buffer */
-  size_t frame_cap;
   fmt_status err;          /* first failure of this unit, sticky */
   int err_errno;           /* errno for FMT_E_IO */
 } tw_unit;
+
+/* What closing a chunk needs besides the unit's state: a zstd context and
+** a buffer to assemble the frame in.  Both are the size of a chunk (the
+** context is about 12 MB at the default level 9), and a unit needs them
+** only while it closes one, so the writer keeps the idle ones in a pool
+** and a closing unit takes one (tw_comp_take) and gives it back: there are
+** as many as chunks ever closed at once (one per thread feeding the
+** writer), not one per unit.  tracegen on armadillo at depth 9, 3200x1800
+** with 16 units, went from 363 to 117 MB (block assignment) and from 638
+** to 388 MB (octant, where every unit's chunk holds every ray); 100 units
+** under octant at 1600x900 from 2.6 GB and 5.4 s to 0.97 GB and 2.6 s.  A
+** context gives the same bytes whatever it compressed before, so the
+** traces are unchanged. */
+typedef struct tw_comp {
+  ZSTD_CCtx *cctx;         /* compression context, made on first use */
+  uint8_t *frame;          /* frame assembly buffer */
+  size_t frame_cap;        /* its bytes */
+} tw_comp;
 
 struct fmt_trace_writer {
   fmt_afile *af;           /* the output file */
@@ -78,6 +96,10 @@ struct fmt_trace_writer {
   size_t nmeta, cap_meta;
   int closed;              /* fmt_tw_close succeeded */
   int failed;              /* a close failed; nothing more may be written */
+  pthread_mutex_t pool_mu; /* guards pool and npool */
+  int pool_mu_ok;          /* pool_mu is initialised */
+  tw_comp *pool;           /* [h.units] room; the idle compressors */
+  size_t npool;            /* idle compressors in pool */
 };
 
 void fmt_write_opts_default(fmt_write_opts *o) {
@@ -126,6 +148,30 @@ static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
   return FMT_OK;
 }
 
+/* An idle compressor of the pool, or an empty one (its context and buffer
+** made when first used). */
+static tw_comp tw_comp_take(fmt_trace_writer *w) {
+  tw_comp c = {NULL, NULL, 0};
+  pthread_mutex_lock(&w->pool_mu);
+  if (w->npool) c = w->pool[--w->npool];
+  pthread_mutex_unlock(&w->pool_mu);
+  return c;
+}
+
+/* Back to the pool, which has room for one per unit and so never fills:
+** at most one compressor is out per unit. */
+static void tw_comp_give(fmt_trace_writer *w, tw_comp c) {
+  pthread_mutex_lock(&w->pool_mu);
+  assert(w->npool < w->h.units);
+  w->pool[w->npool++] = c;
+  pthread_mutex_unlock(&w->pool_mu);
+}
+
+static void tw_comp_free(tw_comp *c) {
+  ZSTD_freeCCtx(c->cctx);
+  free(c->frame);
+}
+
 static fmt_status unit_fail(tw_unit *u, fmt_status st) {
   if (!u->err) {
     u->err = st;
@@ -134,36 +180,35 @@ static fmt_status unit_fail(tw_unit *u, fmt_status st) {
   return st;
 }
 
-/* Close the open chunk of u, if it has rays.
+/* Close the open chunk of u, which has rays, with the compressor c.
 **   1. Compress (or copy) the stream behind a 40-byte frame prefix.
 **   2. Fill the DATA fields, seal the frame, write it to the unit's sink.
 **   3. Remember its index entry and reset the chunk. */
-static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
-  if (u->chunk_rays == 0) return FMT_OK;
+static fmt_status unit_flush_with(fmt_trace_writer *w, tw_unit *u, uint32_t unit, tw_comp *c) {
   const size_t hdr = 8 + FMT_DATA_FIXED;
   const uint8_t *stream;
   size_t raw;
   fmt_status st = fmt_renc_stream(&u->enc, &stream, &raw);
   if (st) return unit_fail(u, st);
   size_t bound = w->o.codec == FMT_CODEC_ZSTD ? ZSTD_compressBound(raw) : raw;
-  st = fmt_grow((void **)&u->frame, &u->frame_cap, hdr + bound + 8, 1);
+  st = fmt_grow((void **)&c->frame, &c->frame_cap, hdr + bound + 8, 1);
   if (st) return unit_fail(u, st);
 
   /* 1. */
   size_t pay;
   if (w->o.codec == FMT_CODEC_ZSTD) {
     const ZSTD_customMem mem = {tw_zalloc, tw_zfree, NULL};
-    if (!u->cctx && !(u->cctx = ZSTD_createCCtx_advanced(mem))) return unit_fail(u, FMT_E_NOMEM);
-    pay = ZSTD_compressCCtx(u->cctx, u->frame + hdr, bound, stream, raw, w->o.zstd_level);
+    if (!c->cctx && !(c->cctx = ZSTD_createCCtx_advanced(mem))) return unit_fail(u, FMT_E_NOMEM);
+    pay = ZSTD_compressCCtx(c->cctx, c->frame + hdr, bound, stream, raw, w->o.zstd_level);
     if (ZSTD_isError(pay)) return unit_fail(u, FMT_E_ZSTD);
   } else {
-    memcpy(u->frame + hdr, stream, raw);
+    memcpy(c->frame + hdr, stream, raw);
     pay = raw;
   }
   if (FMT_DATA_FIXED + pay > FMT_FRAME_MAX_BODY) return unit_fail(u, FMT_E_LIMIT);
 
   /* 2. */
-  uint8_t *p = u->frame + 8;
+  uint8_t *p = c->frame + 8;
   p = fmt_put_u32(p, unit);
   p = fmt_put_u32(p, u->chunk_rays);
   p = fmt_put_u64(p, u->chunk_first_ray);
@@ -173,11 +218,11 @@ static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   p = fmt_put_u8(p, w->o.ray_prefix ? FMT_RF_PREFIX : 0);
   p = fmt_put_u16(p, 0);
   p = fmt_put_u32(p, (uint32_t)raw);
-  assert(p == u->frame + hdr);
+  assert(p == c->frame + hdr);
   uint32_t body = (uint32_t)(FMT_DATA_FIXED + pay);
-  size_t total = fmt_frame_seal(u->frame, FMT_T_DATA, body);
+  size_t total = fmt_frame_seal(c->frame, FMT_T_DATA, body);
   uint64_t off = u->sink->off;
-  if ((st = sink_write(u->sink, u->frame, total))) return unit_fail(u, st);
+  if ((st = sink_write(u->sink, c->frame, total))) return unit_fail(u, st);
 
   /* 3. */
   if ((st = fmt_grow((void **)&u->ent, &u->cap_ent, u->nent + 1, sizeof *u->ent))) return unit_fail(u, st);
@@ -194,6 +239,16 @@ static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
   u->chunk_rays = u->chunk_reads = u->chunk_hits = 0;
   fmt_renc_reset(&u->enc);
   return FMT_OK;
+}
+
+/* Close the open chunk of u, if it has rays, with a compressor of the
+** pool. */
+static fmt_status unit_flush(fmt_trace_writer *w, tw_unit *u, uint32_t unit) {
+  if (u->chunk_rays == 0) return FMT_OK;
+  tw_comp c = tw_comp_take(w);
+  fmt_status st = unit_flush_with(w, u, unit, &c);
+  tw_comp_give(w, c);
+  return st;
 }
 
 /* Serialize the HEAD frame into buf (room for 16 + 158 + 2*255 bytes). */
@@ -260,10 +315,15 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
   w->h = *h;
   w->h.version = FMT_TRACE_VERSION;
   w->o = o;
+  if (pthread_mutex_init(&w->pool_mu, NULL)) {
+    free(w);
+    return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
+  }
+  w->pool_mu_ok = 1;
 
   /* 2. */
   fmt_status st = fmt_afile_open(path, &w->af, err);
-  if (st) { free(w); return st; }
+  if (st) { fmt_tw_free(w); return st; }
   w->out.f = fmt_afile_stream(w->af);
   uint8_t head[16 + FMT_HEAD_FIXED + 2 + 2 * FMT_NAME_MAX];
   size_t hn = head_frame(&w->h, head);
@@ -275,7 +335,8 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
 
   /* 3. */
   w->u = calloc(h->units, sizeof *w->u);
-  if (!w->u) { fmt_tw_free(w); return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); }
+  w->pool = calloc(h->units, sizeof *w->pool);
+  if (!w->u || !w->pool) { fmt_tw_free(w); return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL); }
   for (uint32_t i = 0; i < h->units; i++) {
     tw_unit *u = &w->u[i];
     u->enc.prefix = w->o.ray_prefix;
@@ -555,11 +616,12 @@ void fmt_tw_free(fmt_trace_writer *w) {
       fmt_nodeset_free(&u->set);
       if (u->own.f) fclose(u->own.f);
       free(u->ent);
-      ZSTD_freeCCtx(u->cctx);
-      free(u->frame);
     }
     free(w->u);
   }
+  for (size_t i = 0; i < w->npool; i++) tw_comp_free(&w->pool[i]);
+  free(w->pool);
+  if (w->pool_mu_ok) pthread_mutex_destroy(&w->pool_mu);
   free(w->meta);
   fmt_afile_free(w->af); /* discards the file unless committed */
   free(w);
