@@ -7,7 +7,9 @@
 ** and its footprint set.  fmt_tw_ray() touches only the state of its unit,
 ** so units may be fed from different threads without locks; so does
 ** fmt_tw_empty(), which appends a run of rays that read nothing as those
-** calls would, a chunk's worth at a time.
+** calls would, a chunk's worth at a time.  The one thing units share is
+** the pool of compressors (tw_comp), which a unit closing a chunk takes
+** one from and gives it back to under the pool's mutex.
 **
 ** Where finished chunks go:
 **   - with one unit, straight to the output file;
