@@ -7,14 +7,19 @@
 ** and its footprint set.  fmt_tw_ray() touches only the state of its unit,
 ** so units may be fed from different threads without locks; so does
 ** fmt_tw_empty(), which appends a run of rays that read nothing as those
-** calls would, a chunk's worth at a time.  The one thing units share is
-** the pool of compressors (tw_comp), which a unit closing a chunk takes
-** one from and gives it back to under the pool's mutex.
+** calls would, a chunk's worth at a time.  What units share, a unit
+** closing a chunk touches under the writer's mutex: the pool of
+** compressors (tw_comp), of which it takes one and gives it back, and the
+** spool.
 **
 ** Where finished chunks go:
 **   - with one unit, straight to the output file;
-**   - with several, to the unit's own spool, an anonymous temporary file
-**     (tmpfile()), copied into the output in unit order by fmt_tw_close().
+**   - with several, to the spool, one anonymous temporary file (tmpfile())
+**     for all units, each chunk appended whole under the mutex; at close,
+**     fmt_tw_close() copies them into the output unit by unit, each unit's
+**     in its order.  One file, not one per unit: a file per unit ran out of
+**     descriptors at about 1000 units under the usual limit of 1024 open
+**     files, where the header allows 65535.
 ** Either way the output bytes depend only on the sequence of calls per
 ** unit, never on thread timing.  Metadata frames go straight to the output
 ** when they are added.
@@ -41,7 +46,7 @@
 
 /* Where one stream of frames goes, and how far it has got. */
 typedef struct tw_sink {
-  FILE *f;                 /* the output, or a unit's spool */
+  FILE *f;                 /* the output, or the spool */
   uint64_t off;            /* bytes written to f so far */
 } tw_sink;
 
@@ -62,8 +67,6 @@ typedef struct tw_unit {
   uint32_t chunk_hits;     /* hits in the open chunk */
   fmt_unit_stats st;       /* totals so far (footprints filled at close) */
   fmt_nodeset set;         /* distinct nodes read by the unit */
-  tw_sink own;             /* the unit's spool (f NULL when direct) */
-  tw_sink *sink;           /* &own, or the writer's output */
   tw_entry *ent;           /* frames written by this unit */
   size_t nent, cap_ent;
   fmt_status err;          /* first failure of this unit, sticky */
@@ -98,10 +101,12 @@ struct fmt_trace_writer {
   size_t nmeta, cap_meta;
   int closed;              /* fmt_tw_close succeeded */
   int failed;              /* a close failed; nothing more may be written */
-  pthread_mutex_t pool_mu; /* guards pool and npool */
-  int pool_mu_ok;          /* pool_mu is initialised */
+  pthread_mutex_t mu;      /* guards pool, npool and spool */
+  int mu_ok;               /* mu is initialised */
   tw_comp *pool;           /* [h.units] room; the idle compressors */
   size_t npool;            /* idle compressors in pool */
+  tw_sink spool;           /* several units: their finished chunks (f NULL
+                              with one unit, whose go to out) */
 };
 
 void fmt_write_opts_default(fmt_write_opts *o) {
@@ -154,19 +159,19 @@ static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
 ** made when first used). */
 static tw_comp tw_comp_take(fmt_trace_writer *w) {
   tw_comp c = {NULL, NULL, 0};
-  pthread_mutex_lock(&w->pool_mu);
+  pthread_mutex_lock(&w->mu);
   if (w->npool) c = w->pool[--w->npool];
-  pthread_mutex_unlock(&w->pool_mu);
+  pthread_mutex_unlock(&w->mu);
   return c;
 }
 
 /* Back to the pool, which has room for one per unit and so never fills:
 ** at most one compressor is out per unit. */
 static void tw_comp_give(fmt_trace_writer *w, tw_comp c) {
-  pthread_mutex_lock(&w->pool_mu);
+  pthread_mutex_lock(&w->mu);
   assert(w->npool < w->h.units);
   w->pool[w->npool++] = c;
-  pthread_mutex_unlock(&w->pool_mu);
+  pthread_mutex_unlock(&w->mu);
 }
 
 static void tw_comp_free(tw_comp *c) {
@@ -184,7 +189,8 @@ static fmt_status unit_fail(tw_unit *u, fmt_status st) {
 
 /* Close the open chunk of u, which has rays, with the compressor c.
 **   1. Compress (or copy) the stream behind a 40-byte frame prefix.
-**   2. Fill the DATA fields, seal the frame, write it to the unit's sink.
+**   2. Fill the DATA fields, seal the frame, write it to the output (one
+**      unit) or append it to the spool.
 **   3. Remember its index entry and reset the chunk. */
 static fmt_status unit_flush_with(fmt_trace_writer *w, tw_unit *u, uint32_t unit, tw_comp *c) {
   const size_t hdr = 8 + FMT_DATA_FIXED;
@@ -223,8 +229,17 @@ static fmt_status unit_flush_with(fmt_trace_writer *w, tw_unit *u, uint32_t unit
   assert(p == c->frame + hdr);
   uint32_t body = (uint32_t)(FMT_DATA_FIXED + pay);
   size_t total = fmt_frame_seal(c->frame, FMT_T_DATA, body);
-  uint64_t off = u->sink->off;
-  if ((st = sink_write(u->sink, c->frame, total))) return unit_fail(u, st);
+  uint64_t off;
+  if (w->spool.f) {
+    pthread_mutex_lock(&w->mu);
+    off = w->spool.off;
+    st = sink_write(&w->spool, c->frame, total);
+    pthread_mutex_unlock(&w->mu);
+  } else {
+    off = w->out.off;
+    st = sink_write(&w->out, c->frame, total);
+  }
+  if (st) return unit_fail(u, st);
 
   /* 3. */
   if ((st = fmt_grow((void **)&u->ent, &u->cap_ent, u->nent + 1, sizeof *u->ent))) return unit_fail(u, st);
@@ -291,7 +306,7 @@ static size_t head_frame(const fmt_trace_header *h, uint8_t *buf) {
 /* Create a writer.
 **   1. Check the options and the header (the reader's own rules).
 **   2. Open the atomic output and write the magic and HEAD.
-**   3. Make the unit states; with several units, give each a spool. */
+**   3. Make the unit states and, with several units, the spool. */
 fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
                          const fmt_write_opts *opts, fmt_trace_writer **out,
                          fmt_error *err) {
@@ -317,11 +332,11 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
   w->h = *h;
   w->h.version = FMT_TRACE_VERSION;
   w->o = o;
-  if (pthread_mutex_init(&w->pool_mu, NULL)) {
+  if (pthread_mutex_init(&w->mu, NULL)) {
     free(w);
     return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
   }
-  w->pool_mu_ok = 1;
+  w->mu_ok = 1;
 
   /* 2. */
   fmt_status st = fmt_afile_open(path, &w->af, err);
@@ -343,17 +358,11 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
     tw_unit *u = &w->u[i];
     u->enc.prefix = w->o.ray_prefix;
     fmt_nodeset_init(&u->set);
-    if (h->units == 1) {
-      u->sink = &w->out;
-    } else {
-      u->own.f = tmpfile();
-      if (!u->own.f) {
-        fmt_seterr(err, FMT_E_IO, -1, -1, "creating a unit spool file");
-        fmt_tw_free(w);
-        return FMT_E_IO;
-      }
-      u->sink = &u->own;
-    }
+  }
+  if (h->units > 1 && !(w->spool.f = tmpfile())) {
+    fmt_seterr(err, FMT_E_IO, -1, -1, "creating the spool file");
+    fmt_tw_free(w);
+    return FMT_E_IO;
   }
   *out = w;
   return FMT_OK;
@@ -478,14 +487,19 @@ static int entry_cmp(const void *a, const void *b) {
   return x->ci.offset < y->ci.offset ? -1 : x->ci.offset > y->ci.offset;
 }
 
-/* Copy a spool into the output. */
-static fmt_status copy_spool(fmt_trace_writer *w, tw_unit *u) {
+/* Copy the frame of e from the spool to the end of the output and make
+** e's offset its place there.  Consecutive frames of one unit are usually
+** consecutive in the spool too (with one thread feeding the writer, a
+** unit's chunks close in runs), and are then read on without a seek. */
+static fmt_status copy_from_spool(fmt_trace_writer *w, tw_entry *e, uint64_t *at) {
   uint8_t buf[1 << 16];
-  if (fflush(u->own.f) || fseeko(u->own.f, 0, SEEK_SET)) return FMT_E_IO;
-  uint64_t left = u->own.off;
+  if (*at != e->ci.offset && fseeko(w->spool.f, (off_t)e->ci.offset, SEEK_SET)) return FMT_E_IO;
+  uint64_t left = e->ci.size;
+  *at = e->ci.offset + left;
+  e->ci.offset = w->out.off;
   while (left) {
     size_t k = left < sizeof buf ? (size_t)left : sizeof buf;
-    if (fread(buf, 1, k, u->own.f) != k) return FMT_E_IO;
+    if (fread(buf, 1, k, w->spool.f) != k) return FMT_E_IO;
     fmt_status st = sink_write(&w->out, buf, k);
     if (st) return st;
     left -= k;
@@ -495,7 +509,8 @@ static fmt_status copy_spool(fmt_trace_writer *w, tw_unit *u) {
 
 /* Finish the trace.
 **   1. Close every unit's open chunk; stop at the first unit failure.
-**   2. Append the spools in unit order, rebasing their index offsets.
+**   2. Copy the units' chunks from the spool into the output, unit by unit
+**      and each unit's in order, setting their index offsets there.
 **   3. Footprints: per unit from its set; the union by merging the sets.
 **   4. Write FOOT (index in file order, unit stats, union footprints) and
 **      the end marker, then commit the atomic file. */
@@ -526,16 +541,20 @@ fmt_status fmt_tw_close(fmt_trace_writer *w, fmt_error *err) {
   if (!all) return fmt_seterr(err, FMT_E_NOMEM, -1, -1, NULL);
   size_t k = 0;
   for (size_t i = 0; i < w->nmeta; i++) all[k++] = w->meta[i];
+  uint64_t at = UINT64_MAX; /* where the spool's stream stands */
+  if (w->spool.f && (fflush(w->spool.f) || fseeko(w->spool.f, 0, SEEK_SET))) {
+    fmt_seterr(err, FMT_E_IO, -1, -1, "reading the spool");
+    goto done;
+  }
   for (uint32_t i = 0; i < K; i++) {
     tw_unit *u = &w->u[i];
-    uint64_t base = 0;
-    if (u->own.f) {
-      base = w->out.off;
-      if ((st = copy_spool(w, u))) { fmt_seterr(err, st, -1, -1, "copying a unit spool"); goto done; }
-    }
     for (size_t j = 0; j < u->nent; j++) {
       all[k] = u->ent[j];
-      all[k++].ci.offset += base;
+      if (w->spool.f && (st = copy_from_spool(w, &all[k], &at))) {
+        fmt_seterr(err, st, -1, -1, "copying from the spool");
+        goto done;
+      }
+      k++;
     }
   }
   qsort(all, ne, sizeof *all, entry_cmp);
@@ -616,14 +635,14 @@ void fmt_tw_free(fmt_trace_writer *w) {
       fmt_renc_free(&u->enc);
       free(u->last);
       fmt_nodeset_free(&u->set);
-      if (u->own.f) fclose(u->own.f);
       free(u->ent);
     }
     free(w->u);
   }
   for (size_t i = 0; i < w->npool; i++) tw_comp_free(&w->pool[i]);
   free(w->pool);
-  if (w->pool_mu_ok) pthread_mutex_destroy(&w->pool_mu);
+  if (w->spool.f) fclose(w->spool.f);
+  if (w->mu_ok) pthread_mutex_destroy(&w->mu);
   free(w->meta);
   fmt_afile_free(w->af); /* discards the file unless committed */
   free(w);

@@ -13,7 +13,8 @@
 ** empty rays, depth 21 codes, one-read rays, many units, tiny chunks.
 **
 ** Also checked: the file bytes do not depend on how the units' calls
-** interleave across threads; fmt_tw_empty() writes what as many calls of
+** interleave across threads, also with 500 units under a limit of 64 open
+** files; fmt_tw_empty() writes what as many calls of
 ** fmt_tw_ray() for empty rays write; the writer rejects invalid codes; a
 ** writer freed without close leaves nothing behind.
 */
@@ -21,6 +22,7 @@
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -263,6 +265,31 @@ static void test_thread_determinism(void) {
   free(b);
 }
 
+/* Many units under a small limit of open files: the writer's spool is one
+** file, not one per unit (with a file per unit, creating this writer failed
+** at the 61st unit).  Units' chunks closed from 4 threads at once land in
+** the spool interleaved; the bytes are still those of one thread. */
+static void test_many_units_few_files(void) {
+  struct rlimit old;
+  if (getrlimit(RLIMIT_NOFILE, &old) || old.rlim_cur < 64) return;
+  struct rlimit low = old;
+  low.rlim_cur = 64;
+  if (!T_CHECK(setrlimit(RLIMIT_NOFILE, &low) == 0)) return;
+  fmt_write_opts o;
+  fmt_write_opts_default(&o);
+  o.chunk_accesses = 40; /* several chunks per unit */
+  uint64_t state = t_state_;
+  uint8_t *a = NULL, *b = NULL;
+  size_t na = 0, nb = 0;
+  round_trip(9, 500, 30, &o, 1, "many1.trace", &a, &na);
+  t_state_ = state;
+  round_trip(9, 500, 30, &o, 4, "many4.trace", &b, &nb);
+  T_CHECK(a && b && na == nb && !memcmp(a, b, na));
+  free(a);
+  free(b);
+  T_CHECK(setrlimit(RLIMIT_NOFILE, &old) == 0);
+}
+
 /* A ray repeated `times` times: long runs of empty rays without a ray
 ** struct each. */
 typedef struct seg { ray r; uint64_t times; } seg;
@@ -434,6 +461,7 @@ int main(void) {
   if (!mkdtemp(tmpdir)) { perror("mkdtemp"); return 1; }
   test_round_trips();
   test_thread_determinism();
+  test_many_units_few_files();
   test_empty_runs();
   test_writer_errors();
   rmdir(tmpdir);
