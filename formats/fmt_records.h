@@ -28,16 +28,20 @@ typedef struct fmt_renc {
   size_t cap;            /* bytes allocated */
   uint8_t *cnt;          /* prefix mode: the copy-count section so far */
   size_t cnt_len, cnt_cap;
-  uint8_t *out;          /* the assembled stream (prefix mode) */
-  size_t out_cap;
   uint64_t prev;         /* last code produced in this chunk, 0 = none */
   int prefix;            /* record-layer P */
 } fmt_renc;
 
 /* Start a new chunk (keeps the buffers). */
 void fmt_renc_reset(fmt_renc *e);
-/* The chunk's whole stream so far, valid until the next call on e. */
-fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len);
+/* The chunk's whole stream so far, valid until the next call on e or on
+** *scratch.  In prefix mode it is assembled in the caller's buffer
+** *scratch of *scratch_cap bytes, grown as needed (the caller frees it):
+** the encoder keeps no copy of its stream, which is one chunk's worth of
+** memory less per unit of a writer that shares its scratch among units.
+** In plain mode it is e's own symbol section and *scratch is untouched. */
+fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, const uint8_t **s,
+                           size_t *len);
 void fmt_renc_free(fmt_renc *e);
 /* Append one ray whose first `copy` codes equal the first `copy` codes of
 ** the chunk's previous ray (copy must be 0 when prefix mode is off or this

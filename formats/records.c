@@ -43,26 +43,27 @@ void fmt_renc_reset(fmt_renc *e) {
 void fmt_renc_free(fmt_renc *e) {
   free(e->buf);
   free(e->cnt);
-  free(e->out);
-  e->buf = e->cnt = e->out = NULL;
-  e->len = e->cap = e->cnt_len = e->cnt_cap = e->out_cap = 0;
+  e->buf = e->cnt = NULL;
+  e->len = e->cap = e->cnt_len = e->cnt_cap = 0;
 }
 
 /* Plain mode: the symbol section is the stream.  Prefix mode: the stream
 ** is varint(count section length), the count section, the symbols. */
-fmt_status fmt_renc_stream(fmt_renc *e, const uint8_t **s, size_t *len) {
+fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, const uint8_t **s,
+                           size_t *len) {
   if (!e->prefix) {
     *s = e->buf;
     *len = e->len;
     return FMT_OK;
   }
   size_t need = 10 + e->cnt_len + e->len;
-  fmt_status st = fmt_grow((void **)&e->out, &e->out_cap, need, 1);
+  fmt_status st = fmt_grow((void **)scratch, scratch_cap, need, 1);
   if (st) return st;
-  size_t n = fmt_put_varint(e->out, e->cnt_len);
-  if (e->cnt_len) memcpy(e->out + n, e->cnt, e->cnt_len);
-  if (e->len) memcpy(e->out + n + e->cnt_len, e->buf, e->len);
-  *s = e->out;
+  uint8_t *out = *scratch;
+  size_t n = fmt_put_varint(out, e->cnt_len);
+  if (e->cnt_len) memcpy(out + n, e->cnt, e->cnt_len);
+  if (e->len) memcpy(out + n + e->cnt_len, e->buf, e->len);
+  *s = out;
   *len = n + e->cnt_len + e->len;
   return FMT_OK;
 }

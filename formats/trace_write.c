@@ -73,22 +73,26 @@ typedef struct tw_unit {
   int err_errno;           /* errno for FMT_E_IO */
 } tw_unit;
 
-/* What closing a chunk needs besides the unit's state: a zstd context and
-** a buffer to assemble the frame in.  Both are the size of a chunk (the
+/* What closing a chunk needs besides the unit's state: a zstd context, a
+** buffer to assemble the stream in (prefix mode) and one to assemble the
+** frame in.  They are the size of a chunk (the
 ** context is about 12 MB at the default level 9), and a unit needs them
 ** only while it closes one, so the writer keeps the idle ones in a pool
 ** and a closing unit takes one (tw_comp_take) and gives it back: there are
 ** as many as chunks ever closed at once (one per thread feeding the
 ** writer), not one per unit.  tracegen on armadillo at depth 9, 3200x1800
-** with 16 units, went from 363 to 117 MB (block assignment) and from 638
-** to 388 MB (octant, where every unit's chunk holds every ray); 100 units
-** under octant at 1600x900 from 2.6 GB and 5.4 s to 0.97 GB and 2.6 s.  A
-** context gives the same bytes whatever it compressed before, so the
-** traces are unchanged. */
+** with 16 units, went from 363 to 90 MB (block assignment) and from 638
+** to 236 MB (octant, where every unit's chunk holds every ray); 100 units
+** under octant at 1600x900 from 2.6 GB and 5.4 s to 561 MB and 1.7 s
+** (results/bench/README.md, eleventh session).  A context gives the same
+** bytes whatever it compressed before, so the traces are unchanged. */
 typedef struct tw_comp {
   ZSTD_CCtx *cctx;         /* compression context, made on first use */
   uint8_t *frame;          /* frame assembly buffer */
   size_t frame_cap;        /* its bytes */
+  uint8_t *stream;         /* prefix mode: the chunk's stream assembled
+                              (fmt_renc_stream) */
+  size_t stream_cap;       /* its bytes */
 } tw_comp;
 
 struct fmt_trace_writer {
@@ -158,7 +162,7 @@ static fmt_status sink_write(tw_sink *s, const void *buf, size_t n) {
 /* An idle compressor of the pool, or an empty one (its context and buffer
 ** made when first used). */
 static tw_comp tw_comp_take(fmt_trace_writer *w) {
-  tw_comp c = {NULL, NULL, 0};
+  tw_comp c = {NULL, NULL, 0, NULL, 0};
   pthread_mutex_lock(&w->mu);
   if (w->npool) c = w->pool[--w->npool];
   pthread_mutex_unlock(&w->mu);
@@ -177,6 +181,7 @@ static void tw_comp_give(fmt_trace_writer *w, tw_comp c) {
 static void tw_comp_free(tw_comp *c) {
   ZSTD_freeCCtx(c->cctx);
   free(c->frame);
+  free(c->stream);
 }
 
 static fmt_status unit_fail(tw_unit *u, fmt_status st) {
@@ -196,7 +201,7 @@ static fmt_status unit_flush_with(fmt_trace_writer *w, tw_unit *u, uint32_t unit
   const size_t hdr = 8 + FMT_DATA_FIXED;
   const uint8_t *stream;
   size_t raw;
-  fmt_status st = fmt_renc_stream(&u->enc, &stream, &raw);
+  fmt_status st = fmt_renc_stream(&u->enc, &c->stream, &c->stream_cap, &stream, &raw);
   if (st) return unit_fail(u, st);
   size_t bound = w->o.codec == FMT_CODEC_ZSTD ? ZSTD_compressBound(raw) : raw;
   st = fmt_grow((void **)&c->frame, &c->frame_cap, hdr + bound + 8, 1);

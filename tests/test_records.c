@@ -25,6 +25,8 @@ static fmt_status dec(const uint8_t *s, size_t n, unsigned D, int P, uint32_t R,
 
 static void test_example(void) {
   fmt_renc e;
+  uint8_t *scratch = NULL;
+  size_t scratch_cap = 0;
   memset(&e, 0, sizeof e);
   e.prefix = 1;
   const uint64_t r1[] = {1, 8, 64}, r2[] = {1, 8, 71, 15};
@@ -32,7 +34,7 @@ static void test_example(void) {
   T_EQ_INT(fmt_renc_ray(&e, r2, 4, 2), FMT_OK);
   const uint8_t *s;
   size_t n;
-  T_EQ_INT(fmt_renc_stream(&e, &s, &n), FMT_OK);
+  T_EQ_INT(fmt_renc_stream(&e, &scratch, &scratch_cap, &s, &n), FMT_OK);
   const uint8_t want[] = {0x02, 0x00, 0x02, 0xF2, 0xF0, 0x00, 0x00, 0xF2, 0x07, 0x17};
   T_EQ_U64(n, sizeof want);
   T_CHECK(n == sizeof want && !memcmp(s, want, n));
@@ -46,6 +48,7 @@ static void test_example(void) {
   T_EQ_U64(rs[1], 3);
   T_EQ_U64(rs[2], 7);
   fmt_renc_free(&e);
+  free(scratch);
 }
 
 static void test_rules(void) {
@@ -139,6 +142,8 @@ static void test_windows(void) {
   }
   for (int P = 0; P < 2; P++) {
     fmt_renc e;
+    uint8_t *scratch = NULL;
+    size_t scratch_cap = 0;
     memset(&e, 0, sizeof e);
     e.prefix = P;
     for (int r = 0; r < NR; r++) {
@@ -148,7 +153,7 @@ static void test_windows(void) {
     }
     const uint8_t *s;
     size_t n;
-    T_EQ_INT(fmt_renc_stream(&e, &s, &n), FMT_OK);
+    T_EQ_INT(fmt_renc_stream(&e, &scratch, &scratch_cap, &s, &n), FMT_OK);
     for (size_t cap = 1; cap <= 48; cap++)
       for (size_t rcap = 2; rcap <= 5; rcap++) {
         fmt_rdec st;
@@ -179,6 +184,7 @@ static void test_windows(void) {
         free(buf);
       }
     fmt_renc_free(&e);
+    free(scratch);
   }
 }
 
