@@ -28,6 +28,14 @@ typedef struct fmt_renc {
   size_t cap;            /* bytes allocated */
   uint8_t *cnt;          /* prefix mode: the copy-count section so far */
   size_t cnt_len, cnt_cap;
+  size_t tail;           /* rays that read nothing, appended after what
+                            buf and cnt hold and not written there yet:
+                            each is a RAY in the symbol section and (prefix
+                            mode) a copy count of 0, written when a ray
+                            with reads follows, or straight into the
+                            assembled stream (fmt_renc_stream).  A unit
+                            that gets no reads, as units 8 and up under
+                            octant assignment, then holds no bytes */
   uint64_t prev;         /* last code produced in this chunk, 0 = none */
   int prefix;            /* record-layer P */
 } fmt_renc;
@@ -39,7 +47,8 @@ void fmt_renc_reset(fmt_renc *e);
 ** *scratch of *scratch_cap bytes, grown as needed (the caller frees it):
 ** the encoder keeps no copy of its stream, which is one chunk's worth of
 ** memory less per unit of a writer that shares its scratch among units.
-** In plain mode it is e's own symbol section and *scratch is untouched. */
+** In plain mode it is e's own symbol section, and *scratch is untouched,
+** unless rays that read nothing end the chunk (e->tail). */
 fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, const uint8_t **s,
                            size_t *len);
 void fmt_renc_free(fmt_renc *e);

@@ -5,7 +5,9 @@
 ** so this file is written for speed first and keeps every validity rule of
 ** the spec in the decoder's inner loop, cheap enough to stay there:
 **
-**   fmt_renc_ray()    encodes one ray onto a chunk's stream
+**   fmt_renc_ray()    encodes one ray onto a chunk's stream (rays that
+**                     read nothing are counted, and written out when a
+**                     ray with reads follows or the stream is taken)
 **   fmt_rdec_*()      decodes a stream a window of whole rays at a time
 **   fmt_rec_decode()  decodes a whole stream into codes and ray offsets
 **                     (one window as big as the chunk)
@@ -36,7 +38,7 @@
 /* ---------------------------------------------------------------- encoder */
 
 void fmt_renc_reset(fmt_renc *e) {
-  e->len = e->cnt_len = 0;
+  e->len = e->cnt_len = e->tail = 0;
   e->prev = 0;
 }
 
@@ -44,31 +46,56 @@ void fmt_renc_free(fmt_renc *e) {
   free(e->buf);
   free(e->cnt);
   e->buf = e->cnt = NULL;
-  e->len = e->cap = e->cnt_len = e->cnt_cap = 0;
+  e->len = e->cap = e->cnt_len = e->cnt_cap = e->tail = 0;
 }
 
 /* Plain mode: the symbol section is the stream.  Prefix mode: the stream
 ** is varint(count section length), the count section, the symbols. */
 fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, const uint8_t **s,
                            size_t *len) {
-  if (!e->prefix) {
+  const size_t t = e->tail;
+  if (!e->prefix && !t) {
     *s = e->buf;
     *len = e->len;
     return FMT_OK;
   }
-  size_t need = 10 + e->cnt_len + e->len;
-  fmt_status st = fmt_grow((void **)scratch, scratch_cap, need, 1);
+  const size_t cl = e->prefix ? e->cnt_len + t : 0; /* the count section's bytes */
+  fmt_status st = fmt_grow((void **)scratch, scratch_cap, 10 + cl + e->len + t, 1);
   if (st) return st;
-  uint8_t *out = *scratch;
-  size_t n = fmt_put_varint(out, e->cnt_len);
-  if (e->cnt_len) memcpy(out + n, e->cnt, e->cnt_len);
-  if (e->len) memcpy(out + n + e->cnt_len, e->buf, e->len);
+  uint8_t *out = *scratch, *p = out;
+  if (e->prefix) {
+    p += fmt_put_varint(p, cl);
+    if (e->cnt_len) memcpy(p, e->cnt, e->cnt_len);
+    memset(p + e->cnt_len, 0, t);
+    p += cl;
+  }
+  if (e->len) memcpy(p, e->buf, e->len);
+  memset(p + e->len, FMT_SYM_RAY, t);
+  p += e->len + t;
   *s = out;
-  *len = n + e->cnt_len + e->len;
+  *len = (size_t)(p - out);
+  return FMT_OK;
+}
+
+/* Write the tail of rays that read nothing into the sections. */
+static fmt_status renc_put_tail(fmt_renc *e) {
+  const size_t t = e->tail;
+  fmt_status st = fmt_grow((void **)&e->buf, &e->cap, e->len + t, 1);
+  if (!st && e->prefix) st = fmt_grow((void **)&e->cnt, &e->cnt_cap, e->cnt_len + t, 1);
+  if (st) return st;
+  memset(e->buf + e->len, FMT_SYM_RAY, t);
+  e->len += t;
+  if (e->prefix) {
+    memset(e->cnt + e->cnt_len, 0, t);
+    e->cnt_len += t;
+  }
+  e->tail = 0;
   return FMT_OK;
 }
 
 /* Encode one ray.
+**   0. A ray of no reads joins the tail (fmt_renc.tail); any other first
+**      writes the tail out.
 **   1. Emit RAY, and in prefix mode the copy count; the copied codes are
 **      not re-encoded, and prev becomes the last copied code.
 **   2. Emit each remaining code as ROOT, STEP k,o when the new code's
@@ -76,6 +103,14 @@ fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, 
 fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t copy) {
   assert(copy <= n);
   assert(e->prefix || copy == 0);
+  if (!n) {                                                            /* 0 */
+    e->tail++;
+    return FMT_OK;
+  }
+  if (e->tail) {
+    fmt_status st = renc_put_tail(e);
+    if (st) return st;
+  }
   fmt_status st = fmt_grow((void **)&e->buf, &e->cap, e->len + 1 + (n - copy) * FMT_REC_MAX_PER_ACCESS, 1);
   if (!st && e->prefix) st = fmt_grow((void **)&e->cnt, &e->cnt_cap, e->cnt_len + 10, 1);
   if (st) return st;
@@ -114,17 +149,10 @@ fmt_status fmt_renc_ray(fmt_renc *e, const uint64_t *codes, size_t n, size_t cop
 }
 
 /* A ray of no reads is its RAY symbol and, in prefix mode, a copy count of
-** 0 (varint 0 is the one byte 0); it leaves prev alone. */
+** 0 (varint 0 is the one byte 0); it leaves prev alone.  Counted in the
+** tail, written out later (fmt_renc.tail). */
 fmt_status fmt_renc_empty(fmt_renc *e, size_t count) {
-  fmt_status st = fmt_grow((void **)&e->buf, &e->cap, e->len + count, 1);
-  if (!st && e->prefix) st = fmt_grow((void **)&e->cnt, &e->cnt_cap, e->cnt_len + count, 1);
-  if (st) return st;
-  memset(e->buf + e->len, FMT_SYM_RAY, count);
-  e->len += count;
-  if (e->prefix) {
-    memset(e->cnt + e->cnt_len, 0, count);
-    e->cnt_len += count;
-  }
+  e->tail += count;
   return FMT_OK;
 }
 

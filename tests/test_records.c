@@ -3,6 +3,8 @@
 **
 **   1. The spec's worked example encodes to exactly its bytes and decodes
 **      back.
+**   1b. Rays that read nothing, held back by the encoder, give the
+**      spec's bytes at the start, in the middle and at the end of a chunk.
 **   2. Every validity rule of the spec rejects a hand-made stream that
 **      breaks it, and nothing else does: each bad stream is a one-byte
 **      change of a good one.
@@ -11,6 +13,7 @@
 **      empty rays (alone and in runs) and a ray longer than the buffer, decoded a window at a
 **      time with every small buffer size, gives the whole decode's rays.
 */
+#include <stdlib.h>
 #include <string.h>
 
 #include "fmt_le.h"
@@ -49,6 +52,54 @@ static void test_example(void) {
   T_EQ_U64(rs[2], 7);
   fmt_renc_free(&e);
   free(scratch);
+}
+
+/* 1b. Rays that read nothing, which the encoder holds back as a count
+** (fmt_renc.tail) and writes out when a ray with reads follows or the
+** stream is taken: a chunk that starts, goes on and ends with them, in
+** both modes, gives the spec's bytes (each one RAY and, in prefix mode, a
+** copy count of 0), whether they come one call each or as one run. */
+static void test_empty_rays(void) {
+  static const uint8_t want_p[] = {0x05, 0, 0, 0, 0, 0, 0xF2, 0xF2, 0xF0, 0x00, 0xF2, 0xF2, 0xF2};
+  static const uint8_t want_plain[] = {0xF2, 0xF2, 0xF0, 0x00, 0xF2, 0xF2, 0xF2};
+  static const uint8_t want_none_p[] = {0x03, 0, 0, 0, 0xF2, 0xF2, 0xF2};
+  const uint64_t r[] = {1, 8};
+  for (int P = 0; P < 2; P++)
+    for (int runs = 0; runs < 2; runs++) {
+      fmt_renc e;
+      memset(&e, 0, sizeof e);
+      e.prefix = P;
+      uint8_t *scratch = NULL;
+      size_t cap = 0, n;
+      const uint8_t *s;
+      T_EQ_INT(fmt_renc_ray(&e, NULL, 0, 0), FMT_OK);
+      T_EQ_INT(fmt_renc_ray(&e, r, 2, 0), FMT_OK);
+      if (runs) {
+        T_EQ_INT(fmt_renc_empty(&e, 3), FMT_OK);
+      } else {
+        for (int k = 0; k < 3; k++) T_EQ_INT(fmt_renc_ray(&e, NULL, 0, 0), FMT_OK);
+      }
+      T_EQ_INT(fmt_renc_stream(&e, &scratch, &cap, &s, &n), FMT_OK);
+      const uint8_t *want = P ? want_p : want_plain;
+      const size_t wn = P ? sizeof want_p : sizeof want_plain;
+      T_CHECK(n == wn && !memcmp(s, want, wn));
+      uint64_t codes[2 + FMT_REC_SLACK];
+      uint32_t rs[6];
+      const char *what = NULL;
+      T_EQ_INT(fmt_rec_decode(s, n, 3, P, 5, 2, codes, rs, &what), FMT_OK);
+      T_CHECK(codes[0] == 1 && codes[1] == 8);
+      T_CHECK(rs[0] == 0 && rs[1] == 0 && rs[2] == 2 && rs[3] == 2 && rs[4] == 2 && rs[5] == 2);
+      /* The next chunk: empty rays alone. */
+      fmt_renc_reset(&e);
+      T_EQ_INT(fmt_renc_empty(&e, 3), FMT_OK);
+      T_EQ_INT(fmt_renc_stream(&e, &scratch, &cap, &s, &n), FMT_OK);
+      T_CHECK(P ? n == sizeof want_none_p && !memcmp(s, want_none_p, n)
+                : n == 3 && !memcmp(s, want_plain + 4, 3));
+      T_EQ_INT(fmt_rec_decode(s, n, 3, P, 3, 0, codes, rs, &what), FMT_OK);
+      T_CHECK(rs[0] == 0 && rs[1] == 0 && rs[2] == 0 && rs[3] == 0);
+      fmt_renc_free(&e);
+      free(scratch);
+    }
 }
 
 static void test_rules(void) {
@@ -190,6 +241,7 @@ static void test_windows(void) {
 
 int main(void) {
   test_example();
+  test_empty_rays();
   test_rules();
   test_varint();
   test_windows();
