@@ -26,7 +26,8 @@
 **
 ** Memory is bounded by the chunk size (the stream buffer, about 0.5 bytes
 ** per read of the open chunk on coherent traces, 11 at worst, and 1 or 2
-** per empty ray), the longest ray, and the footprint set (fmt_nodeset: 64
+** per empty ray followed by one with reads: a run of empty rays that ends
+** the chunk is a count until it closes), the longest ray, and the footprint set (fmt_nodeset: 64
 ** bytes per block of 64 parents), never by the trace length.  Those are
 ** per unit; what compresses a closed chunk (tw_comp: a zstd context and
 ** the frame's buffer) is per chunk being closed at once, from a pool.
@@ -80,10 +81,11 @@ typedef struct tw_unit {
 ** only while it closes one, so the writer keeps the idle ones in a pool
 ** and a closing unit takes one (tw_comp_take) and gives it back: there are
 ** as many as chunks ever closed at once (one per thread feeding the
-** writer), not one per unit.  tracegen on armadillo at depth 9, 3200x1800
-** with 16 units, went from 363 to 90 MB (block assignment) and from 638
-** to 236 MB (octant, where every unit's chunk holds every ray); 100 units
-** under octant at 1600x900 from 2.6 GB and 5.4 s to 561 MB and 1.7 s
+** writer), not one per unit.  With the encoder's tail of empty rays
+** (records.c), tracegen on armadillo at depth 9, 3200x1800 with 16 units,
+** went from 363 to 81 MB (block assignment) and from 638 to 157 MB
+** (octant, where every unit's chunk holds every ray); 100 units under
+** octant at 1600x900 from 2.6 GB and 5.4 s to 106 MB and 0.7 s
 ** (results/bench/README.md, eleventh session).  A context gives the same
 ** bytes whatever it compressed before, so the traces are unchanged. */
 typedef struct tw_comp {
