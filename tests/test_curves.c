@@ -487,7 +487,11 @@ static uint64_t *level_stream(const unit_rays *u, unsigned level, uint32_t line_
     for (size_t j = 0; j < u->r[i].n; j++) {
       uint64_t c = u->r[i].c[j];
       if (fmt_morton_depth(c) != level) continue;
-      if (k == cap) s = realloc(s, (cap *= 2) * sizeof *s);
+      if (k == cap) {
+        uint64_t *g = realloc(s, (cap *= 2) * sizeof *s);
+        if (!g) { perror("test_curves"); exit(1); }
+        s = g;
+      }
       s[k++] = cs_line_of(c, line_nodes);
     }
   *n = k;

@@ -176,7 +176,7 @@ static void test_varint(void) {
 static void test_windows(void) {
   enum { NR = 120, D = 6 };
   uint64_t rays[NR][64];
-  size_t len[NR];
+  size_t len[NR] = {0};
   uint64_t A = 0;
   for (int r = 0; r < NR; r++) {
     int empty = r % 17 == 5 || r < 3 || (r >= 30 && r < 38) || r >= NR - 3;
@@ -219,7 +219,9 @@ static void test_windows(void) {
           fmt_status w = fmt_rdec_window(&st, buf, c, rs, rcap, &v, &what);
           if (w == FMT_E_LIMIT) {
             limits++;
-            buf = realloc(buf, (c *= 2) * sizeof *buf);
+            uint64_t *nb = realloc(buf, (c *= 2) * sizeof *buf);
+            if (!T_CHECK(nb != NULL)) { bad = 1; break; }
+            buf = nb;
             continue;
           }
           if (w != FMT_OK) { T_EQ_INT(w, FMT_OK); bad = 1; break; }
