@@ -9,7 +9,9 @@
 **   FUZZ_RECORDS  the record layer alone, past the checksums: the input is
 **                 D (1 byte), P (1 byte), R and A (2 bytes each, little
 **                 endian), then the stream; decoded whole and in small
-**                 windows, which must agree to the broken rule.
+**                 windows, which must agree to the broken rule; a stream
+**                 that decodes is encoded again (reencode()) and must
+**                 decode to the same rays.
 ** Either must never crash, leak, hang or trip a sanitizer; rejecting the
 ** input is the normal outcome.  replay.c runs the same function over the
 ** committed corpus under plain ctest.
@@ -26,6 +28,46 @@
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 #ifdef FUZZ_RECORDS
+/* The rays a stream decoded to, encoded again as the writer would (copy
+** counts from the longest common prefix with the previous ray, runs of
+** rays that read nothing through fmt_renc_empty, every other one alone),
+** must decode to themselves. */
+static void reencode(const uint64_t *codes, const uint32_t *rs, uint32_t R, uint32_t A, unsigned D,
+                     int P) {
+  fmt_renc e;
+  memset(&e, 0, sizeof e);
+  e.prefix = P;
+  uint8_t *scratch = NULL;
+  size_t scap = 0;
+  for (uint32_t r = 0; r < R; r++) {
+    const uint64_t *c = codes + rs[r];
+    size_t n = rs[r + 1] - rs[r], copy = 0;
+    if (!n && r % 2) { /* half the empty rays as a run of one */
+      if (fmt_renc_empty(&e, 1)) abort();
+      continue;
+    }
+    if (P && r) {
+      const uint64_t *q = codes + rs[r - 1];
+      size_t m = rs[r] - rs[r - 1];
+      while (copy < n && copy < m && c[copy] == q[copy]) copy++;
+    }
+    if (fmt_renc_ray(&e, c, n, copy)) abort();
+  }
+  const uint8_t *s2;
+  size_t n2;
+  if (fmt_renc_stream(&e, &scratch, &scap, &s2, &n2)) abort();
+  uint64_t *c2 = malloc(((size_t)A + FMT_REC_SLACK) * sizeof *c2);
+  uint32_t *r2 = malloc(((size_t)R + 1) * sizeof *r2);
+  if (!c2 || !r2) abort();
+  const char *what = NULL;
+  if (fmt_rec_decode(s2, n2, D, P, R, A, c2, r2, &what) != FMT_OK) abort();
+  if ((A && memcmp(c2, codes, A * sizeof *c2)) || memcmp(r2, rs, ((size_t)R + 1) * sizeof *r2)) abort();
+  free(c2);
+  free(r2);
+  free(scratch);
+  fmt_renc_free(&e);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (size < 6) return 0;
   unsigned D = 1 + data[0] % FMT_MORTON_MAX_DEPTH;
@@ -78,6 +120,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (!wc || !wr) abort();
   if (w != whole || (w != FMT_OK && strcmp(what, wwhat))) abort();
   if (whole == FMT_OK && (got != A || rays != R)) abort();
+  if (whole == FMT_OK) reencode(codes, rs, R, A, D, P);
   free(wc);
   free(wr);
   free(codes);
