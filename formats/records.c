@@ -165,7 +165,7 @@ fmt_status fmt_rdec_init(fmt_rdec *s, const uint8_t *stream, size_t len, unsigne
   assert(D >= 1 && D <= FMT_MORTON_MAX_DEPTH);
   memset(s, 0, sizeof *s);
   s->p = stream;
-  s->end = stream + len;
+  s->end = len ? stream + len : stream; /* an empty stream may be NULL */
   s->D = D;
   s->P = P;
   s->R = R;
