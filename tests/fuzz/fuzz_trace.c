@@ -61,7 +61,8 @@ static void reencode(const uint64_t *codes, const uint32_t *rs, uint32_t R, uint
   if (!c2 || !r2) abort();
   const char *what = NULL;
   if (fmt_rec_decode(s2, n2, D, P, R, A, c2, r2, &what) != FMT_OK) abort();
-  if ((A && memcmp(c2, codes, A * sizeof *c2)) || memcmp(r2, rs, ((size_t)R + 1) * sizeof *r2)) abort();
+  if (A && memcmp(c2, codes, A * sizeof *c2)) abort();
+  if (memcmp(r2, rs, ((size_t)R + 1) * sizeof *r2)) abort();
   free(c2);
   free(r2);
   free(scratch);
