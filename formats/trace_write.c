@@ -376,6 +376,8 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
 }
 
 /* Append one ray (see fmt.h).
+**   0. A ray of no reads and no hit is fmt_tw_empty()'s: one path writes
+**      those, however they come.
 **   1. Check the codes and count them per depth.
 **   2. Close the open chunk first if the ray would overflow its limits.
 **   3. Find the common prefix with the unit's previous ray; encode.
@@ -384,6 +386,7 @@ fmt_status fmt_tw_create(const char *path, const fmt_trace_header *h,
 **   5. Keep the ray as `last`; close the chunk once it is big enough. */
 fmt_status fmt_tw_ray(fmt_trace_writer *w, uint32_t unit, const uint64_t *codes,
                       size_t n, int hit) {
+  if (!n && !hit) return fmt_tw_empty(w, unit, 1);                  /* 0 */
   if (!w || w->closed || w->failed) return FMT_E_STATE;
   if (unit >= w->h.units || (n && !codes)) return FMT_E_ARG;
   tw_unit *u = &w->u[unit];
