@@ -102,7 +102,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     w = fmt_rdec_window(&st, wc, cap, wr, rcap, &v, &wwhat);
     if (w == FMT_E_LIMIT) {
       cap *= 2;
-      wc = realloc(wc, cap * sizeof *wc);
+      uint64_t *g = realloc(wc, cap * sizeof *wc);
+      if (!g) abort();
+      wc = g;
       w = FMT_OK;
       continue;
     }

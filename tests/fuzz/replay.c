@@ -47,7 +47,11 @@ static void run_file(const char *path) {
   size_t k;
   while ((k = fread(buf + n, 1, cap - n, f)) > 0) {
     n += k;
-    if (n == cap) buf = realloc(buf, cap *= 2);
+    if (n == cap) {
+      uint8_t *g = realloc(buf, cap *= 2);
+      if (!g) { fprintf(stderr, "replay: %s: out of memory\n", path); exit(1); }
+      buf = g;
+    }
   }
   fclose(f);
   LLVMFuzzerTestOneInput(buf, n);
