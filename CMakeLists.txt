@@ -9,6 +9,8 @@
 #
 # Every executable lands in ${CMAKE_BINARY_DIR}/bin.  Options:
 #   OCTRACE_SANITIZE  (OFF) build everything with AddressSanitizer + UndefinedBehaviorSanitizer
+#   OCTRACE_TSAN      (OFF) build everything with ThreadSanitizer; run the tests with
+#                     TSAN_OPTIONS=suppressions=tests/tsan.supp (.ci/run does)
 #   OCTRACE_FUZZ      (OFF) build the libFuzzer targets (needs clang)
 #   OCTRACE_NATIVE    (OFF) add -march=native (benchmarks only; never in CI)
 cmake_minimum_required(VERSION 3.18)
@@ -19,6 +21,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(OCTRACE_SANITIZE "Build with ASan+UBSan" OFF)
+option(OCTRACE_TSAN "Build with ThreadSanitizer (run with tests/tsan.supp)" OFF)
 option(OCTRACE_FUZZ "Build libFuzzer targets (clang only)" OFF)
 option(OCTRACE_NATIVE "Build with -march=native" OFF)
 
@@ -45,6 +48,17 @@ if(OCTRACE_SANITIZE)
   target_compile_options(octrace_options INTERFACE
     -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(octrace_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(OCTRACE_TSAN)
+  # ThreadSanitizer cannot share a process with ASan.  OpenVDB's parallel
+  # loops run on Debian's libtbb, which is not instrumented, so TSan cannot
+  # see their synchronization: tests/tsan.supp silences what it then reports
+  # inside TBB and OpenVDB, and nothing of octrace's own.
+  if(OCTRACE_SANITIZE OR OCTRACE_FUZZ)
+    message(FATAL_ERROR "OCTRACE_TSAN excludes OCTRACE_SANITIZE and OCTRACE_FUZZ")
+  endif()
+  target_compile_options(octrace_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(octrace_options INTERFACE -fsanitize=thread)
 endif()
 if(OCTRACE_FUZZ)
   # Coverage instrumentation for every library, so that the fuzz targets

@@ -34,6 +34,7 @@
 #include <xxhash.h>
 
 #include "fmt.h"
+#include "sanitizer.h"
 #include "t.h"
 #include "vox.h"
 #include "vox_badvdb.h"
@@ -837,21 +838,14 @@ static void expect_open(const char *path, vox_status want, const char *what) {
   expect_open_msg(path, want, NULL, what);
 }
 
-#if defined(__SANITIZE_ADDRESS__)
-#define VT_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define VT_ASAN 1
-#endif
-#endif
-
 /* vox_scene_open(path) with the address space capped 2 GiB above its
 ** current size, so that a regressed allocation blow-up fails the check
 ** (VOX_E_NOMEM) instead of exhausting the machine.  Uncapped under
-** AddressSanitizer, whose shadow memory needs terabytes of address space. */
+** AddressSanitizer or ThreadSanitizer (sanitizer.h), whose shadow memory
+** needs terabytes of address space. */
 static vox_status open_capped(const char *path, vox_error *e) {
   vox_scene *r = NULL;
-#ifndef VT_ASAN
+#ifndef T_SHADOW_SANITIZER
   struct rlimit old, cap;
   unsigned long pages = 0;
   FILE *f = fopen("/proc/self/statm", "r");
@@ -865,7 +859,7 @@ static vox_status open_capped(const char *path, vox_error *e) {
   }
 #endif
   vox_status st = vox_scene_open(path, &r, e);
-#ifndef VT_ASAN
+#ifndef T_SHADOW_SANITIZER
   if (capped) setrlimit(RLIMIT_AS, &old);
 #endif
   vox_scene_free(r);

@@ -11,8 +11,9 @@
 ** The corpus holds inputs that once made a reader allocate without bound
 ** (fuzz_vdb: 24 GB from 12 KB).  So that such a regression fails as an
 ** allocation error instead of exhausting the machine, the address space
-** is capped at REPLAY_AS_LIMIT, except under AddressSanitizer, whose
-** shadow memory reserves terabytes of it.
+** is capped at REPLAY_AS_LIMIT, except under AddressSanitizer and
+** ThreadSanitizer (sanitizer.h), whose shadow memory reserves terabytes of
+** it.
 */
 #include <dirent.h>
 #include <stdint.h>
@@ -22,18 +23,12 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 
+#include "sanitizer.h"
+
 /* Address-space cap of a replay run.  Default 4 GiB: 20 times what the
 ** hungriest replay needs on the committed corpus (fuzz_vdb_replay runs in
 ** 200 MiB, OpenVDB and TBB threads included, and fails at 100 MiB). */
 #define REPLAY_AS_LIMIT ((rlim_t)4 << 30)
-
-#if defined(__SANITIZE_ADDRESS__)
-#define REPLAY_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define REPLAY_ASAN 1
-#endif
-#endif
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -77,7 +72,7 @@ static void run_path(const char *path) {
 }
 
 int main(int argc, char **argv) {
-#ifndef REPLAY_ASAN
+#ifndef T_SHADOW_SANITIZER
   struct rlimit rl;
   if (getrlimit(RLIMIT_AS, &rl) == 0 && rl.rlim_cur > REPLAY_AS_LIMIT) {
     rl.rlim_cur = REPLAY_AS_LIMIT;
