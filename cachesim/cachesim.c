@@ -50,7 +50,9 @@
 
 static const char *argv0 = "cachesim";
 
-static void usage(FILE *f) {
+/* The synopsis; with `options`, what each option does and its default
+** (--help). */
+static void usage(FILE *f, int options) {
   fputs("usage: cachesim TRACE... (--config FILE | --preset NAME | --level SPEC)...\n"
         "                [--name NAME] [--format csv|json|table] [-o FILE]\n"
         "                [--threads N] [--no-3c] [--no-analytic] [--explain]\n"
@@ -58,6 +60,34 @@ static void usage(FILE *f) {
         "       cachesim TRACE... --curve [--line-nodes 1|8] [--max-ways W]\n"
         "                [--max-sets-log2 S] [-o FILE]\n"
         "       cachesim --policies\n", f);
+  if (!options) return;
+  fputs("  TRACE         trace written by tracegen; every config runs over each\n"
+        "  --config FILE YAML or JSON file of one or many configs (cachesim/config.md)\n"
+        "  --preset NAME naive (no cache) or thesis:L (the thesis's caches, L lines\n"
+        "                per deep level)\n"
+        "  --level SPEC  e.g. 4-9:lines=4096,ways=8,policy=srrip: amends the --preset\n"
+        "                just before it, or a new config named cli\n"
+        "  --name NAME   rename the config just made\n"
+        "  --format F    csv (long form, a row per trace, config, unit and level), json,\n"
+        "                or table (default: table on a terminal, csv otherwise)\n"
+        "  -o FILE       write there, atomically, instead of to stdout\n"
+        "  --threads N   worker threads 1..64 (default: one per CPU); same results\n"
+        "  --no-3c       skip the compulsory/capacity/conflict split (faster)\n"
+        "  --no-analytic replay every level, even those whose misses are known\n"
+        "                without it (a cache that holds the level's footprint, say)\n"
+        "  --explain     say on stderr how each level of each config was decided\n"
+        "  --sample R    SHARDS spatial sampling at rate R in (0, 1], with the\n"
+        "                estimated error in hit_rate_err (default 1: exact)\n"
+        "  --sample-exact-below F  levels with a footprint under F nodes stay\n"
+        "                exact (default 65536)\n"
+        "  --sample-seed S  hash seed of the sample (default 0)\n"
+        "  --curve       exact LRU miss curves instead: fully associative at every\n"
+        "                capacity, and with --max-ways W > 0 every 2^s sets x 1..W ways\n"
+        "  --line-nodes 1|8  nodes per line for --curve (default 1)\n"
+        "  --max-ways W  0..64 (default 0: the fully associative curve only)\n"
+        "  --max-sets-log2 S  the most sets, 2^S, of the all-associativity curve\n"
+        "                (0..24, default 16)\n"
+        "  --policies    list the replacement policies and exit\n", f);
 }
 
 /* An error line (fmt_cli_fail: one line, whatever the arguments hold),
@@ -280,7 +310,7 @@ int main(int argc, char **argv) {
     const char *a = argv[i];
     const char *v = i + 1 < argc ? argv[i + 1] : NULL;
 #define NEED_VALUE() do { if (!v) return die(2, "%s needs a value", a); i++; } while (0)
-    if (!strcmp(a, "--help") || !strcmp(a, "-h")) { usage(stdout); return 0; }
+    if (!strcmp(a, "--help") || !strcmp(a, "-h")) { usage(stdout, 1); return 0; }
     else if (!strcmp(a, "--policies")) {
       for (size_t k = 0; cs_policy_at(k); k++)
         printf("%-8s %s\n", cs_policy_name(cs_policy_at(k)), cs_policy_summary(cs_policy_at(k)));
@@ -366,7 +396,7 @@ int main(int argc, char **argv) {
 #undef NEED_VALUE
   }
   opts.threads = (unsigned)threads;
-  if (argc < 2) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr, 0); return 2; }
   if (!ntraces) return die(2, "no TRACE given (see --help)");
   if (!curve && !cl.n) return die(2, "no config: give --config, --preset or --level");
   if (curve && cl.n) return die(2, "--curve takes no config");

@@ -32,9 +32,18 @@ static const char *const TRAVERSAL[] = {"ordered", "thesis", "restart", "shortst
 static const char *const PRECISION[] = {"float", "double", "fixed", "exact"};
 static const char *const PROJECTION[] = {"perspective", "ortho"};
 
-static void usage(FILE *f) {
+/* The synopsis; with `options`, what each option does (--help). */
+static void usage(FILE *f, int options) {
   fputs("usage: traceinfo [--no-verify] [--units] [--threads N] FILE\n"
         "       traceinfo --dump FILE\n", f);
+  if (!options) return;
+  fputs("  FILE          a trace written by tracegen (formats/trace_container.md)\n"
+        "  --no-verify   print the header and footer without decoding every chunk\n"
+        "                first (by default a flipped bit anywhere is reported)\n"
+        "  --units       reads and footprint per depth for each unit too\n"
+        "  --threads N   threads that verify, 0 = one per CPU (default 0)\n"
+        "  --dump        print every read instead, a line each: unit ray depth\n"
+        "                morton_hex, ray being the unit's own ray index\n", f);
 }
 
 static int fail(const char *path, const fmt_error *e) {
@@ -148,12 +157,12 @@ int main(int argc, char **argv) {
         return die(2, "--threads: '%s' is not a number in 0..256", argv[i]);
       }
       threads = (unsigned)v;
-    } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(stdout); return 0; }
+    } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(stdout, 1); return 0; }
     else if (a[0] == '-' && a[1]) return die(2, "unknown option '%s' (see --help)", a);
     else if (path) return die(2, "more than one FILE ('%s')", a);
     else path = a;
   }
-  if (argc < 2) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr, 0); return 2; }
   if (!path) return die(2, "no FILE given (see --help)");
 
   fmt_trace_reader *r;

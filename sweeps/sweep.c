@@ -68,13 +68,44 @@ static const char *argv0 = "sweep";
 ** then `code`. */
 #define die(code, ...) fmt_cli_fail((code), argv0, __VA_ARGS__)
 
-static void usage(FILE *f) {
+/* The synopsis; with `options`, what each command and option does
+** (--help). */
+static void usage(FILE *f, int options) {
   fputs("usage: sweep plan FILE [--cache DIR] [-o RESULTS.csv]\n"
         "       sweep run FILE [-j N] [-o RESULTS.csv] [--cache DIR] [--unit-rows] [--quiet]\n"
         "       sweep export FILE (--gnu-parallel | --slurm) -o DIR [--cache DIR] [-j N]\n"
         "       sweep job FILE (--scene KEY | --trace KEY) [-o PART.csv] [--cache DIR]\n"
         "       sweep merge RESULTS.csv... -o OUT.csv\n"
         "       sweep analyze RESULTS.csv -o DIR [analyze.py options]\n", f);
+  if (!options) return;
+  fputs("  FILE          a sweep file: factors, levels, responses (sweeps/sweep.md)\n"
+        "  plan          print the job graph (scenes, traces, cache points), its\n"
+        "                counts and estimates of trace bytes and time; with -o, how\n"
+        "                many points that results file already holds\n"
+        "  run           do it: voxelize, trace, simulate, appending rows to\n"
+        "                RESULTS.csv (default NAME.csv, NAME the sweep's); a rerun\n"
+        "                skips the points already there, even after kill -9\n"
+        "  export        job lists for GNU parallel, or an sbatch --array script,\n"
+        "                in DIR; each job is one `sweep job`\n"
+        "  job           one scene or trace of the plan (KEY as export names it)\n"
+        "  merge         unite results or part files; rows already there are kept\n"
+        "                once, rows that disagree are an error\n"
+        "  analyze       ANOVA, Kruskal-Wallis, figures and summary.md in DIR\n"
+        "                (sweeps/analyze.py, through /usr/bin/python3)\n"
+        "  -o PATH       plan, run: the results file; export: the directory of job\n"
+        "                lists; job: its part file; merge: the united file\n"
+        "  --gnu-parallel  export: a job list and driver for GNU parallel, locally or\n"
+        "                over --sshloginfile\n"
+        "  --slurm       export: an sbatch --array script\n"
+        "  --scene KEY   job: the scene to voxelize\n"
+        "  --trace KEY   job: the trace to capture and simulate\n"
+        "  -j N          run: workers 1..64 (default: one per CPU); export, job:\n"
+        "                threads for each tool (default 1)\n"
+        "  --cache DIR   scenes and traces by content key, shared between sweeps\n"
+        "                (default $OCTRACE_CACHE, else $XDG_CACHE_HOME/octrace, else\n"
+        "                ~/.cache/octrace)\n"
+        "  --unit-rows   rows per unit too, beside the rows of all units\n"
+        "  --quiet       no progress bar and no closing summary on stderr\n", f);
 }
 
 /* posix_spawn takes char *const argv[]; the tools do not write to them. */
@@ -783,9 +814,9 @@ end:
 }
 
 int main(int argc, char **argv) {
-  if (argc < 2) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr, 0); return 2; }
   const char *cmd = argv[1];
-  if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout); return 0; }
+  if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout, 1); return 0; }
   static const char *const commands[] = {"plan", "run", "export", "job", "merge", "analyze"};
   int known = 0;
   for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)

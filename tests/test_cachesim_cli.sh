@@ -17,12 +17,20 @@
 #     file as it was, and no temporary file is left in the directory;
 #   - every bad command line exits 2, every bad file exits 1, each with one
 #     line on stderr (also when a file name, or a config key through a JSON
-#     escape, holds a newline), and none leaves an output file.
+#     escape, holds a newline), and none leaves an output file;
+#   - cachesim --help and traceinfo --help describe every option of their
+#     synopsis (help_gaps.sh).
 set -u
 bin=$1
 # shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 py=/usr/bin/python3
+
+# --help describes every option of the synopsis (help_gaps.sh).
+for t in cachesim traceinfo; do
+  gaps=$(bash "$(dirname -- "${BASH_SOURCE[0]}")/help_gaps.sh" "$bin/$t")
+  check "$t --help documents its options: $gaps" '[ -z "$gaps" ]'
+done
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
 "$bin/tracegen" "$tmp/b.vdb" --res 160x120 --units 2 --threads 2 --quiet -o "$tmp/t.trace" >/dev/null 2>"$tmp/err" \

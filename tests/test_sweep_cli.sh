@@ -16,7 +16,9 @@
 #      that disagree are an error;
 #   7. bad input: an unknown key, an empty factor list, a missing file whose
 #      name holds a newline, an unknown command, a missing or a second
-#      FILE, an unknown option, each one line on stderr and exit status != 0.
+#      FILE, an unknown option, each one line on stderr and exit status != 0;
+#   0. (first) sweep --help describes every option of its synopsis
+#      (help_gaps.sh).
 set -euo pipefail
 bin=${1:?usage: test_sweep_cli.sh BINDIR}
 sweep=$bin/sweep
@@ -24,6 +26,9 @@ t=$(mktemp -d)
 trap 'rm -rf "$t"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 rows() { tail -n +2 "$1" | sort; }
+
+# --help describes every option of the synopsis (help_gaps.sh).
+gaps=$(bash "$(dirname -- "${BASH_SOURCE[0]}")/help_gaps.sh" "$sweep") || fail "sweep --help: $gaps"
 
 cat > "$t/s.yaml" <<'EOF'
 name: clitest

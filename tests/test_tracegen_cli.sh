@@ -9,11 +9,19 @@
 #     trace that verifies and whose header names it;
 #   - every bad command line exits 2, every bad file exits 1, each with one
 #     line on stderr naming the problem (one line even when an argument or
-#     a file name holds a newline), and none leaves an output file.
+#     a file name holds a newline), and none leaves an output file;
+#   - tracegen --help and voxelize --help describe every option of their
+#     synopsis (help_gaps.sh).
 set -u
 bin=$1
 # shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
+
+# --help describes every option of the synopsis (help_gaps.sh).
+for t in tracegen voxelize; do
+  gaps=$(bash "$(dirname -- "${BASH_SOURCE[0]}")/help_gaps.sh" "$bin/$t")
+  check "$t --help documents its options: $gaps" '[ -z "$gaps" ]'
+done
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
 "$bin/tracegen" "$tmp/b.vdb" --res 96x64 --tile 4 --units 3 --assign interleave --threads 1 --quiet \

@@ -37,7 +37,9 @@
 
 static const char *argv0 = "tracegen";
 
-static void usage(FILE *f) {
+/* The synopsis; with `options`, what each option does and its default
+** (--help). */
+static void usage(FILE *f, int options) {
   fputs("usage: tracegen SCENE.vdb [--res WxH] [--tile T] [--units K]\n"
         "                [--assign block|interleave|octant]\n"
         "                [--traversal ordered|thesis|restart|shortstack:N]\n"
@@ -45,6 +47,32 @@ static void usage(FILE *f) {
         "                [--eye x,y,z --target x,y,z --up x,y,z --fov DEG | --ortho H]\n"
         "                [-o OUT.trace] [--image OUT.exr] [--preview OUT.png [--heat]]\n"
         "                [--threads N] [--zstd-level L] [--quiet]\n", f);
+  if (!options) return;
+  fputs("  SCENE.vdb     scene written by voxelize\n"
+        "  --res WxH     image size in pixels, one ray each (default 640x480)\n"
+        "  --tile T      T x T screen tiles, pixels in raster order inside (default 2)\n"
+        "  --units K     execution units, each with its own caches (default 1)\n"
+        "  --assign A    tiles to units: block (a rectangle of tiles each), interleave\n"
+        "                (tile t to unit t mod K), octant (a read of node m to unit\n"
+        "                (m & 7) mod K) (default block)\n"
+        "  --traversal   ordered (front to back, stops at the nearest voxel), thesis\n"
+        "                (the thesis's Algorithm 2), restart (stackless), shortstack:N\n"
+        "                (a stack of N, restarting when it runs out) (default ordered)\n"
+        "  --precision   plane times in float, double, fixed (integer) or exact\n"
+        "                (rationals, slow: the oracle) (default double)\n"
+        "  --eye, --target, --up x,y,z\n"
+        "                a pinhole camera, all three together, in the mesh's units\n"
+        "                (default: framing the whole mesh, looking down -z)\n"
+        "  --fov DEG     vertical field of view in (0, 180) (default 40)\n"
+        "  --ortho H     orthographic instead, H the view height in the mesh's units\n"
+        "  -o OUT.trace  write the node-access trace (formats/trace_container.md);\n"
+        "                without it the rays are cast and counted only\n"
+        "  --image OUT.exr    Z, hit voxel, reads, unit per pixel (formats/image/images.md)\n"
+        "  --preview OUT.png  shaded voxels\n"
+        "  --heat        the preview as a heat map of the reads per pixel instead\n"
+        "  --threads N   worker threads, 0 = one per CPU (default 0); output is the same\n"
+        "  --zstd-level L  the trace's zstd level 1..22 (default 9)\n"
+        "  --quiet       no progress bar (the summary lines on stdout stay)\n", f);
 }
 
 /* A usage error line (fmt_cli_fail: one line, whatever the arguments
@@ -218,7 +246,7 @@ int main(int argc, char **argv) {
     } else if (!strcmp(a, "--quiet")) {
       quiet = 1;
     } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-      usage(stdout);
+      usage(stdout, 1);
       return 0;
     } else if (a[0] == '-') {
       return bad_arg("unknown option '%s' (see --help)", a);
@@ -229,7 +257,7 @@ int main(int argc, char **argv) {
     }
 #undef NEED
   }
-  if (argc < 2) { usage(stderr); return 2; }
+  if (argc < 2) { usage(stderr, 0); return 2; }
   if (!scene_path) return bad_arg("no scene file given (see --help)");
   if (have_fov && ortho > 0) return bad_arg("--fov and --ortho exclude each other");
   if ((have_eye || have_target || have_up) && !(have_eye && have_target && have_up))
