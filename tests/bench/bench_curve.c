@@ -147,7 +147,9 @@ int main(int argc, char **argv) {
     size_t n = syn_ray(sc, px, py, codes, cap, NULL);
     if (n > cap) {
       cap = n;
-      codes = realloc(codes, cap * sizeof *codes);
+      uint64_t *g = realloc(codes, cap * sizeof *codes);
+      if (!g) { fprintf(stderr, "bench_curve: out of memory\n"); exit(1); }
+      codes = g;
       n = syn_ray(sc, px, py, codes, cap, NULL);
     }
     for (size_t i = 0; i < n; i++) push(&lv[fmt_morton_depth(codes[i])], codes[i]);

@@ -575,7 +575,7 @@ int main(int argc, char **argv) {
   fprintf(rep, "- octrace %s, zstd %s\n", OCTRACE_VERSION, ZSTD_versionString());
   fprintf(rep, "- scene: synthetic sphere shell (tests/bench/synth.h), %ux%u rays, "
           "%ux%u tiles, 1 unit, ordered traversal\n", width, height,
-          SYN_DEFAULT_TILE, SYN_DEFAULT_TILE);
+          (unsigned)SYN_DEFAULT_TILE, (unsigned)SYN_DEFAULT_TILE);
   fprintf(rep, "- decode: one thread, best of %u; baseline: raw uint64 LE, zstd "
           "level %d, frames of %zu accesses\n", reps, BASELINE_LEVEL, BASELINE_FRAME);
 

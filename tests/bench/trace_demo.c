@@ -97,7 +97,9 @@ int main(int argc, char **argv) {
     size_t n = syn_ray(s, px, py, codes, cap, &hit);
     if (n > cap) {
       cap = n;
-      codes = realloc(codes, cap * sizeof *codes);
+      uint64_t *g = realloc(codes, cap * sizeof *codes);
+      if (!g) { fprintf(stderr, "trace_demo: out of memory\n"); free(codes); fmt_tw_free(w); return 1; }
+      codes = g;
       n = syn_ray(s, px, py, codes, cap, &hit);
     }
     fmt_status st = fmt_tw_ray(w, 0, codes, n, hit);

@@ -73,7 +73,7 @@ static void add_ray(spec *s, uint32_t unit, int hit, const uint64_t *c, size_t n
   s->unit[i] = unit;
   s->hit[i] = hit;
   s->len[i] = n;
-  memcpy(s->codes[i], c, n * sizeof *c);
+  if (n) memcpy(s->codes[i], c, n * sizeof *c); /* c may be NULL for an empty ray */
 }
 
 /* Write s as good/NAME.trace and its expected dump as good/NAME.dump. */
