@@ -4,9 +4,10 @@
 ** Each policy is a static const cs_policy_ops in a file of its own
 ** (policy/NAME.c, built on the engine template engine.inc, and for sets of
 ** up to 8 ways on packed.inc where the policy has a packed form).  Adding a
-** policy means writing that file and adding one line to CS_POLICIES below,
-** which both declares it and enters it in the table; nothing else in
-** cachesim names a policy.  Lookups are by name, case-insensitive.  The
+** policy means writing that file and adding its name to the one list in
+** cachesim/CMakeLists.txt (octrace_cs_policy_names), which both builds the
+** file and, through the generated header cs_policies.h, declares it and
+** enters it in the table here; nothing else in cachesim names a policy.  Lookups are by name, case-insensitive.  The
 ** first entry, LRU, is the default of a level that names no policy.
 ** cs_policy_names() lists the names for the messages of the config and
 ** sweep file readers that refuse an unknown policy.
@@ -16,22 +17,10 @@
 
 #include "cs_internal.h"
 
-/* The policies, in the order `cachesim --policies` lists them.  One line
-** per policy: X(name) declares cs_policy_<name> (defined in policy/name.c)
-** and enters it in the table. */
-#define CS_POLICIES(X) \
-  X(lru)               \
-  X(fifo)              \
-  X(random)            \
-  X(plru)              \
-  X(bitplru)           \
-  X(nru)               \
-  X(lip)               \
-  X(bip)               \
-  X(srrip)             \
-  X(brrip)             \
-  X(drrip)             \
-  X(opt)
+/* CS_POLICIES(X), generated: X(name) for each policy, in the order
+** `cachesim --policies` lists them.  X(name) declares cs_policy_<name>
+** (defined in policy/name.c) and enters it in the table. */
+#include "cs_policies.h"
 
 #define CS_DECLARE(n) extern const cs_policy_ops cs_policy_##n;
 CS_POLICIES(CS_DECLARE)
