@@ -51,6 +51,8 @@ void fmt_renc_reset(fmt_renc *e);
 ** unless rays that read nothing end the chunk (e->tail). */
 fmt_status fmt_renc_stream(fmt_renc *e, uint8_t **scratch, size_t *scratch_cap, const uint8_t **s,
                            size_t *len);
+/* Release e's buffers and leave it empty, as a zeroed encoder; e may be
+** NULL. */
 void fmt_renc_free(fmt_renc *e);
 /* Append one ray whose first `copy` codes equal the first `copy` codes of
 ** the chunk's previous ray (copy must be 0 when prefix mode is off or this
@@ -133,6 +135,7 @@ typedef struct fmt_nodeset {
 } fmt_nodeset;
 
 void fmt_nodeset_init(fmt_nodeset *s);
+/* Release s's memory and leave it as fmt_nodeset_init does; s may be NULL. */
 void fmt_nodeset_free(fmt_nodeset *s);
 /* Insert; returns FMT_E_NOMEM when it cannot grow. */
 fmt_status fmt_nodeset_add(fmt_nodeset *s, uint64_t code);

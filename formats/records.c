@@ -43,6 +43,7 @@ void fmt_renc_reset(fmt_renc *e) {
 }
 
 void fmt_renc_free(fmt_renc *e) {
+  if (!e) return;
   free(e->buf);
   free(e->cnt);
   e->buf = e->cnt = NULL;
@@ -389,6 +390,7 @@ static inline size_t nodeset_hash(uint64_t name, size_t mask) {
 void fmt_nodeset_init(fmt_nodeset *s) { memset(s, 0, sizeof *s); }
 
 void fmt_nodeset_free(fmt_nodeset *s) {
+  if (!s) return;
   free(s->bkey);
   free(s->bidx);
   free(s->masks);

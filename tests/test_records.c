@@ -51,6 +51,8 @@ static void test_example(void) {
   T_EQ_U64(rs[1], 3);
   T_EQ_U64(rs[2], 7);
   fmt_renc_free(&e);
+  fmt_renc_free(NULL);                   /* the frees accept NULL */
+  fmt_nodeset_free(NULL);
   free(scratch);
 }
 

@@ -919,6 +919,7 @@ static void test_files(void) {
   T_EQ_INT(sw_spec_load(NULL, &s, &d), SW_E_ARG);
   T_EQ_INT(sw_spec_load(GOLDEN "/good/minimal.yaml", NULL, &d), SW_E_ARG);
   sw_spec_free(NULL);
+  sw_plan_free(NULL);
 
   /* A file larger than the first read buffer, in a temporary file: 3000
   ** scenes, the last one given twice. */

@@ -180,6 +180,7 @@ static void test_scene(unsigned D, uint64_t *vox, size_t nv, int rays) {
     T_EQ_INT(pbad, 0);
   }
   tg_svo_free(sp);
+  tg_svo_free(NULL);                       /* accepted */
   free(par);
   free(pm);
   /* 2, 3. Rays. */

@@ -422,7 +422,9 @@ static void test_writer_errors(void) {
   T_EQ_INT(fmt_tw_meta(w, "bad key", "x"), FMT_E_ARG);
   fmt_tw_free(w); /* never closed: nothing may remain */
   T_EQ_U64(count_dir(tmpdir), 0);
-  fmt_tw_free(NULL);
+  fmt_tw_free(NULL);                     /* every free accepts NULL */
+  fmt_tr_free(NULL);
+  fmt_decoder_free(NULL);
 
   /* A refused ray leaves no trace in the counts: verify recounts them. */
   T_EQ_INT(fmt_tw_create(path, &h, NULL, &w, &e), FMT_OK);
