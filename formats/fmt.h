@@ -168,7 +168,7 @@ fmt_status fmt_read_file(const char *path, size_t max_bytes, char **buf, size_t 
 #define FMT_NAME_MAX 255         /* longest scene name or creator string */
 #define FMT_CHUNK_MAX_ACCESSES (1u << 22) /* hard limit per chunk */
 #define FMT_CHUNK_MAX_RAYS (1u << 22)     /* hard limit per chunk */
-#define FMT_MAX_UNITS 65535u
+#define FMT_MAX_UNITS 65535u             /* most units a trace may have (the header allows 1..65535) */
 
 typedef enum fmt_assign {        /* how tiles (or reads) go to units */
   FMT_ASSIGN_BLOCK = 0,          /* one contiguous rectangle of tiles each */

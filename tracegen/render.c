@@ -42,6 +42,10 @@
 ** Default 4: enough that a slow job rarely stalls the others; each waiting
 ** job holds its reads (about 8 bytes x reads per ray x batch). */
 #define JOBS_AHEAD_PER_THREAD 4
+/* Rays per job when tg_config.batch is 0.  Default 2048 (512 2x2 tiles,
+** 150 jobs at 640x480): larger jobs take the queue's lock less often,
+** smaller ones even out the threads' shares.  It never changes a trace or
+** an image, only how the work is cut. */
 #define DEFAULT_BATCH 2048
 
 /* Camera rays are made RAY_BATCH at a time, before they are cast: a ray is

@@ -191,6 +191,8 @@ typedef struct vox_opts {
 ** deeper ones. */
 #define VOX_DEFAULT_MAX_VOXELS ((uint64_t)1 << 29)
 
+/* Most worker threads voxelize uses, whatever is asked for (vox_opts.threads
+** above this is lowered to it).  Only speed depends on the thread count. */
 #define VOX_MAX_THREADS 64
 
 void vox_opts_default(vox_opts *o);
