@@ -7,8 +7,9 @@
 ** policy means writing that file and adding its name to the one list in
 ** cachesim/CMakeLists.txt (octrace_cs_policy_names), which both builds the
 ** file and, through the generated header cs_policies.h, declares it and
-** enters it in the table here; nothing else in cachesim names a policy.  Lookups are by name, case-insensitive.  The
-** first entry, LRU, is the default of a level that names no policy.
+** enters it in the table here; nothing else in cachesim names a policy.
+** Lookups are by name, case-insensitive.  The first entry, LRU, is the
+** default of a level that names no policy.
 ** cs_policy_names() lists the names for the messages of the config and
 ** sweep file readers that refuse an unknown policy.
 */
