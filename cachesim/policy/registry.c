@@ -1,5 +1,5 @@
 /*
-** registry.c: the one list of replacement policies.
+** registry.c: the table of replacement policies, made from their one list.
 **
 ** Each policy is a static const cs_policy_ops in a file of its own
 ** (policy/NAME.c, built on the engine template engine.inc, and for sets of
