@@ -26,11 +26,7 @@ bin=$1
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 py=/usr/bin/python3
 
-# --help describes every option of the synopsis (help_gaps.sh).
-for t in cachesim traceinfo; do
-  gaps=$(bash "$(dirname -- "${BASH_SOURCE[0]}")/help_gaps.sh" "$bin/$t")
-  check "$t --help documents its options: $gaps" '[ -z "$gaps" ]'
-done
+check_help "$bin/cachesim" "$bin/traceinfo"
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
 "$bin/tracegen" "$tmp/b.vdb" --res 160x120 --units 2 --threads 2 --quiet -o "$tmp/t.trace" >/dev/null 2>"$tmp/err" \

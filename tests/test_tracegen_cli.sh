@@ -17,11 +17,7 @@ bin=$1
 # shellcheck source-path=SCRIPTDIR source=check_lib.sh
 . "$(dirname -- "${BASH_SOURCE[0]}")/check_lib.sh"
 
-# --help describes every option of the synopsis (help_gaps.sh).
-for t in tracegen voxelize; do
-  gaps=$(bash "$(dirname -- "${BASH_SOURCE[0]}")/help_gaps.sh" "$bin/$t")
-  check "$t --help documents its options: $gaps" '[ -z "$gaps" ]'
-done
+check_help "$bin/tracegen" "$bin/voxelize"
 
 "$bin/voxelize" bunny -d 6 -o "$tmp/b.vdb" --quiet >/dev/null 2>"$tmp/err" || { echo "voxelize failed: $(cat "$tmp/err")"; exit 1; }
 "$bin/tracegen" "$tmp/b.vdb" --res 96x64 --tile 4 --units 3 --assign interleave --threads 1 --quiet \
